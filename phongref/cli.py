@@ -1,0 +1,114 @@
+"""The ``phongref`` command line.
+
+Exit codes: 0 success, 1 a comparison failed, 2 a usage or input error
+(reported as one line on stderr, never a traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from phongref import setups
+from phongref.errors import PhongrefError
+from phongref.image import ENCODINGS, write_exr, write_image, write_png
+from phongref.progress import progress_bar
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _render_scene(scene, renderer: str):
+    if renderer == "native":
+        from phongref.render import render
+
+        return render(scene)
+    from phongref.mitsuba import render_mitsuba
+
+    return render_mitsuba(scene)
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    width = max(map(len, setups.names()))
+    for name in setups.names():
+        print(f"{name:<{width}}  {setups.load(name).description}")
+    return EXIT_OK
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    overrides = dict(width=args.width, height=args.height, spp=args.spp)
+    if args.all:
+        if args.scene:
+            raise PhongrefError("give either a setup/scene or --all, not both")
+        out = Path(args.output)
+        if out.suffix:
+            raise PhongrefError(f"{out}: with --all, -o names a directory")
+        names = setups.names()
+        with progress_bar("rendering", len(names)) as advance:
+            for name in names:
+                scene = setups.load(name).with_render(**overrides)
+                image = _render_scene(scene, args.renderer)
+                write_exr(out / f"{name}.exr", image)
+                write_png(out / f"{name}.png", image, args.encoding)
+                advance(name)
+        print(f"wrote {2 * len(names)} images to {out}/")
+        return EXIT_OK
+    if not args.scene:
+        raise PhongrefError("name a setup or a scene file, or use --all (see 'phongref list')")
+    _, scene = setups.resolve(args.scene)
+    scene = scene.with_render(**overrides)
+    image = _render_scene(scene, args.renderer)
+    write_image(args.output, image, args.encoding)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="phongref", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("list", help="list the built-in setups")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("render", help="render a setup or scene file")
+    p.add_argument("scene", nargs="?", help="built-in setup name or path to a TOML scene")
+    p.add_argument("--all", action="store_true", help="render every built-in setup into -o DIR")
+    p.add_argument("-o", "--output", required=True, help="output .png/.exr (or a directory with --all)")
+    p.add_argument("--width", type=int)
+    p.add_argument("--height", type=int)
+    p.add_argument("--spp", type=int, help="samples per pixel, a perfect square")
+    p.add_argument("--encoding", choices=ENCODINGS, default="srgb",
+                   help="PNG encoding: sRGB (default) or the clamped linear values")
+    p.add_argument("--renderer", choices=("native", "mitsuba"), default="native")
+    p.set_defaults(func=cmd_render)
+
+    for extra in _EXTRA_COMMANDS:
+        extra(sub)
+    return parser
+
+
+#: Sub-command builders added by other modules (Mitsuba, report).
+_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except PhongrefError as exc:
+        print(f"phongref: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("phongref: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,240 @@
+"""The local illumination models of the lecture, one function per equation.
+
+Conventions (colour-science style): colours are linear RGB on the last axis,
+shape ``(..., 3)``; scalar quantities (coefficients, cosines, distances) have
+shape ``(...)`` and broadcast against them. Vectors are on the last axis too.
+Nothing is clamped here: clamping happens only when a display image is
+written.
+
+References
+----------
+Foley, van Dam, Feiner, Hughes, *Computer Graphics: Principles and Practice*,
+2nd ed., Addison-Wesley 1990, chapter 16 ("Illumination and Shading").
+Blinn, "Models of light reflection for computer synthesized pictures",
+SIGGRAPH 1977.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = [
+    "dot",
+    "emission",
+    "ambient",
+    "lambert_diffuse",
+    "fatt_none",
+    "fatt_inverse_square",
+    "fatt_foley",
+    "depth_cue_factor",
+    "depth_cue",
+    "reflect",
+    "halfway",
+    "phong_specular",
+    "blinn_specular",
+    "local_illumination",
+]
+
+
+def _scalar(x: ArrayLike) -> np.ndarray:
+    """A scalar quantity with a trailing axis so it broadcasts over RGB."""
+    return np.asarray(x)[..., None]
+
+
+def dot(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """Dot product over the last axis of two arrays of 3-vectors."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def emission(ki: ArrayLike) -> np.ndarray:
+    """Intensity of a self-luminous object, ``I = ki`` (Foley et al. eq. 16.1).
+
+    Examples
+    --------
+    >>> emission([0.2, 0.4, 0.6])
+    array([0.2, 0.4, 0.6])
+    """
+    return np.asarray(ki)
+
+
+def ambient(Ia: ArrayLike, ka: ArrayLike, Od: ArrayLike) -> np.ndarray:
+    """Ambient reflection ``Iλ = Iaλ·ka·Odλ`` (Foley et al. eqs. 16.2, 16.9).
+
+    Parameters
+    ----------
+    Ia
+        Ambient light intensity, RGB ``(..., 3)``.
+    ka
+        Ambient-reflection coefficient, ``(...)``.
+    Od
+        Object diffuse colour, RGB ``(..., 3)``.
+
+    Examples
+    --------
+    >>> ambient([1.0, 1.0, 1.0], 0.3, [1.0, 0.5, 0.0])
+    array([0.3 , 0.15, 0.  ])
+    """
+    return np.asarray(Ia) * _scalar(ka) * np.asarray(Od)
+
+
+def lambert_diffuse(Ip: ArrayLike, kd: ArrayLike, Od: ArrayLike, N_dot_L: ArrayLike) -> np.ndarray:
+    """Lambertian reflection ``Iλ = Ipλ·kd·Odλ·max(N·L, 0)`` (Foley et al. eqs. 16.4, 16.9).
+
+    Parameters
+    ----------
+    Ip
+        Light intensity reaching the point (``fatt·Ip`` for attenuated
+        lights), RGB ``(..., 3)``.
+    kd
+        Diffuse-reflection coefficient, ``(...)``.
+    Od
+        Object diffuse colour, RGB ``(..., 3)``.
+    N_dot_L
+        Cosine between the unit normal N and the unit direction L to the
+        light, ``(...)``; clamped at 0 (a surface turned away gets nothing).
+
+    Examples
+    --------
+    >>> lambert_diffuse([1.0, 1.0, 1.0], 0.5, [1.0, 1.0, 1.0], [1.0, 0.5, -0.2])
+    array([[0.5 , 0.5 , 0.5 ],
+           [0.25, 0.25, 0.25],
+           [0.  , 0.  , 0.  ]])
+    """
+    return np.asarray(Ip) * _scalar(np.asarray(kd) * np.maximum(N_dot_L, 0)) * np.asarray(Od)
+
+
+def fatt_none(d: ArrayLike) -> np.ndarray:
+    """No attenuation, ``fatt = 1`` (Foley et al. §16.1.5; directional lights)."""
+    return np.ones_like(np.asarray(d))
+
+
+def fatt_inverse_square(d: ArrayLike) -> np.ndarray:
+    """Physical attenuation of a point light, ``fatt = 1/d²`` (Foley et al. §16.1.5)."""
+    d = np.asarray(d)
+    return 1 / (d * d)
+
+
+def fatt_foley(d: ArrayLike, c1: float, c2: float, c3: float) -> np.ndarray:
+    """Foley's attenuation ``fatt = min(1/(c1 + c2·d + c3·d²), 1)`` (Foley et al. eq. 16.8).
+
+    The quadratic softens the 1/d² fall-off, and the clamp at 1 keeps a near
+    light from amplifying.
+
+    Examples
+    --------
+    >>> fatt_foley([0.5, 2.0], 1.0, 0.0, 0.25)
+    array([1. , 0.5])
+    """
+    d = np.asarray(d)
+    return np.minimum(1 / (c1 + c2 * d + c3 * d * d), 1)
+
+
+def depth_cue_factor(d: ArrayLike, near: float, far: float, s_near: float, s_far: float) -> np.ndarray:
+    """Depth-cue weight ``so`` (Foley et al. §16.1.6, eq. 16.11).
+
+    ``so = s_far + (d − far)(s_near − s_far)/(near − far)`` between the two
+    reference distances, ``s_near`` in front of ``near`` and ``s_far`` behind
+    ``far``. Foley's z_f / z_b (front / back) are ``near`` / ``far`` here,
+    measured as distance from the eye.
+    """
+    d = np.asarray(d)
+    w = np.clip((d - near) / (far - near), 0, 1)
+    return (s_near + w * (s_far - s_near)).astype(d.dtype, copy=False)
+
+
+def depth_cue(I: ArrayLike, Idc: ArrayLike, so: ArrayLike) -> np.ndarray:
+    """Depth cueing ``I'λ = so·Iλ + (1 − so)·Idcλ`` (Foley et al. eq. 16.11)."""
+    so = _scalar(so)
+    return so * np.asarray(I) + (1 - so) * np.asarray(Idc)
+
+
+def reflect(L: ArrayLike, N: ArrayLike) -> np.ndarray:
+    """Mirror direction ``R = 2N(N·L) − L`` of unit L about unit N (Foley et al. eq. 16.16)."""
+    L, N = np.asarray(L), np.asarray(N)
+    return 2 * _scalar(dot(N, L)) * N - L
+
+
+def halfway(L: ArrayLike, V: ArrayLike) -> np.ndarray:
+    """Blinn's halfway vector ``H = (L + V)/|L + V|`` (Foley et al. eq. 16.19)."""
+    H = np.asarray(L) + np.asarray(V)
+    return H / _scalar(np.sqrt(dot(H, H)))
+
+
+def phong_specular(
+    Ip: ArrayLike, ks: ArrayLike, Os: ArrayLike, R_dot_V: ArrayLike, n: ArrayLike, N_dot_L: ArrayLike
+) -> np.ndarray:
+    """Phong's specular term ``Iλ = Ipλ·ks·Osλ·max(R·V, 0)^n`` (Foley et al. eqs. 16.14, 16.15).
+
+    There is no highlight where ``N·L <= 0``: the light is behind the surface.
+
+    Parameters
+    ----------
+    Ip
+        Light intensity reaching the point (``fatt·Ip``), RGB ``(..., 3)``.
+    ks
+        Specular-reflection coefficient, ``(...)``.
+    Os
+        Specular colour, RGB ``(..., 3)`` (white for plastic-like highlights).
+    R_dot_V
+        Cosine between the mirror direction R and the direction V to the
+        viewer, ``(...)``.
+    n
+        Specular-reflection exponent, ``(...)``, > 0.
+    N_dot_L
+        Cosine between N and L, ``(...)``.
+
+    Examples
+    --------
+    >>> phong_specular([1.0, 1.0, 1.0], 0.5, [1.0, 1.0, 1.0], 0.5, 2.0, 1.0)
+    array([0.125, 0.125, 0.125])
+    """
+    lobe = np.where(np.asarray(N_dot_L) > 0, np.maximum(R_dot_V, 0), 0) ** np.asarray(n)
+    return np.asarray(Ip) * _scalar(np.asarray(ks) * lobe) * np.asarray(Os)
+
+
+def blinn_specular(
+    Ip: ArrayLike, ks: ArrayLike, Os: ArrayLike, N_dot_H: ArrayLike, n: ArrayLike, N_dot_L: ArrayLike
+) -> np.ndarray:
+    """Blinn's variant ``Iλ = Ipλ·ks·Osλ·max(N·H, 0)^n`` (Foley et al. §16.2.5; Blinn 1977).
+
+    Same parameters as :func:`phong_specular` with ``N·H`` in place of
+    ``R·V``; an exponent about 4× Phong's gives a similar highlight.
+    """
+    return phong_specular(Ip, ks, Os, N_dot_H, n, N_dot_L)
+
+
+def local_illumination(
+    ki: ArrayLike,
+    Ia: ArrayLike,
+    ka: ArrayLike,
+    Od: ArrayLike,
+    lights: list[tuple[ArrayLike, ArrayLike, ArrayLike]],
+    kd: ArrayLike,
+    ks: ArrayLike,
+    Os: ArrayLike,
+    n: ArrayLike,
+) -> np.ndarray:
+    """Phong's illumination model for several lights, plus emission (Foley et al. eq. 16.15).
+
+    ``Iλ = kiλ + Iaλ·ka·Odλ + Σ_lights fatt·Ipλ·[kd·Odλ·(N·L) + ks·Osλ·(R·V)^n]``
+
+    Parameters
+    ----------
+    lights
+        One ``(fatt·Ip, N·L, R·V)`` triple per light; use ``N·H`` for the
+        third entry to get Blinn's model. The sum may exceed the displayable
+        maximum: it is not clamped.
+
+    Examples
+    --------
+    >>> white = [1.0, 1.0, 1.0]
+    >>> local_illumination(0.0, white, 0.1, white, [(white, 1.0, 1.0)], 0.45, 0.5, white, 10.0)
+    array([1.05, 1.05, 1.05])
+    """
+    I = emission(ki) + ambient(Ia, ka, Od)
+    for fatt_Ip, N_dot_L, R_dot_V in lights:
+        I = I + lambert_diffuse(fatt_Ip, kd, Od, N_dot_L)
+        I = I + phong_specular(fatt_Ip, ks, Os, R_dot_V, n, N_dot_L)
+    return I

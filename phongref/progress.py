@@ -1,0 +1,27 @@
+"""A progress bar for long work, on stderr (rich), quiet when not a terminal."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+__all__ = ["progress_bar"]
+
+
+@contextmanager
+def progress_bar(label: str, total: int) -> Iterator[Callable[[str], None]]:
+    """Yield ``advance(item_name)``; shows a bar of ``total`` steps on stderr."""
+    console = Console(stderr=True)
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("{task.fields[item]}"), TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=False,
+                  disable=not console.is_terminal) as progress:
+        task = progress.add_task(label, total=total, item="")
+
+        def advance(item: str) -> None:
+            progress.update(task, advance=1, item=item)
+
+        yield advance

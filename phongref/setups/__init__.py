@@ -1,0 +1,45 @@
+"""Built-in setups: one scene per model of the lecture, shipped as TOML files."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from phongref.errors import SceneError
+from phongref.scene import Scene, load_scene
+
+__all__ = ["names", "path", "load", "resolve"]
+
+_ORDER = (
+    "emissive", "ambient", "diffuse", "diffuse_ambient",
+    "attenuation_none", "attenuation_inverse_square", "attenuation_foley",
+    "depth_cue", "phong", "phong_coloured", "blinn", "multiple_lights", "shadows",
+)
+
+
+def names() -> list[str]:
+    """Names of the built-in setups, in the lecture's order."""
+    return list(_ORDER)
+
+
+def path(name: str) -> Path:
+    """The TOML file of a built-in setup."""
+    if name not in _ORDER:
+        raise SceneError(name, "<setup>", "no built-in setup of that name (see 'phongref list')")
+    return Path(str(resources.files(__package__) / f"{name}.toml"))
+
+
+def load(name: str) -> Scene:
+    """Load a built-in setup by name."""
+    return load_scene(path(name))
+
+
+def resolve(name_or_file: str) -> tuple[str, Scene]:
+    """A setup name or a TOML file path → (name, scene)."""
+    if name_or_file in _ORDER:
+        return name_or_file, load(name_or_file)
+    p = Path(name_or_file)
+    if p.suffix == ".toml" or p.exists():
+        return p.stem, load_scene(p)
+    raise SceneError(name_or_file, "<setup>",
+                     "neither a built-in setup nor a scene file (see 'phongref list')")

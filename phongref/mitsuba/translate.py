@@ -1,0 +1,161 @@
+"""Translate a phongref scene into a Mitsuba scene description.
+
+The translation produces a variant-independent tree: nested dicts in
+Mitsuba's ``load_dict`` layout whose leaves are plain Python values or the
+small tagged types below. :func:`to_mitsuba_dict` turns it into what
+``mi.load_dict`` takes, and :mod:`phongref.mitsuba.xml` writes the same tree
+as a Mitsuba XML file, so what is rendered and what is exported are one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from phongref.mitsuba.plugins import BSDF_NAME, INTEGRATOR_NAME
+from phongref.scene import DirectionalLight, PointLight, Rectangle, Scene, Sphere
+
+__all__ = ["Rgb", "Point", "Vector", "Matrix", "Ref", "translate", "to_mitsuba_dict",
+           "material_id", "light_id"]
+
+
+@dataclass(frozen=True)
+class Rgb:
+    """An RGB colour property (``<rgb>``)."""
+
+    value: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Point:
+    """A point property (``<point>``)."""
+
+    value: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Vector:
+    """A vector property (``<vector>``)."""
+
+    value: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Matrix:
+    """A ``to_world`` transform given by its 4×4 matrix (``<transform><matrix>``)."""
+
+    rows: tuple[tuple[float, ...], ...]
+
+
+@dataclass(frozen=True)
+class Ref:
+    """A reference to a named top-level object (``<ref id=…>``)."""
+
+    id: str
+
+
+def material_id(name: str) -> str:
+    """Mitsuba id of a phongref material."""
+    return f"mat_{name}"
+
+
+def light_id(index: int) -> str:
+    """Mitsuba id of the scene's ``index``-th light."""
+    return f"light_{index}"
+
+
+def _t(v) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _integrator(scene: Scene) -> dict[str, Any]:
+    integ: dict[str, Any] = {
+        "type": INTEGRATOR_NAME,
+        "Ia": Rgb(_t(scene.ambient)),
+        "background": Rgb(_t(scene.render.background)),
+        "shadows": scene.render.shadows,
+        "eye": Point(_t(scene.camera.origin)),
+    }
+    for i, light in enumerate(scene.lights):
+        if isinstance(light, PointLight):
+            c1, c2, c3, clamp = light.attenuation.polynomial()
+            integ[f"fatt_{light_id(i)}"] = Vector((c1, c2, c3))
+            integ[f"fatt_clamp_{light_id(i)}"] = clamp
+    cue = scene.depth_cue
+    if cue is not None:
+        integ.update({"depth_cue": True, "dc_colour": Rgb(_t(cue.colour)), "dc_near": cue.near,
+                      "dc_far": cue.far, "dc_s_near": cue.s_near, "dc_s_far": cue.s_far})
+    return integ
+
+
+def _sensor(scene: Scene) -> dict[str, Any]:
+    r = scene.render
+    m = scene.camera.to_world()
+    return {
+        "type": "perspective",
+        "fov": float(scene.camera.fov),
+        "fov_axis": "x",
+        "to_world": Matrix(tuple(tuple(float(x) for x in row) for row in m)),
+        "film": {
+            "type": "hdrfilm",
+            "width": r.width,
+            "height": r.height,
+            "pixel_format": "rgb",
+            "component_format": "float32",
+            "rfilter": {"type": "box"},
+        },
+        # Stratum centres, exactly the native renderer's sample positions.
+        "sampler": {"type": "stratified", "sample_count": r.spp, "jitter": False},
+    }
+
+
+def translate(scene: Scene) -> dict[str, Any]:
+    """The Mitsuba scene tree of ``scene`` (variant-independent, see module doc)."""
+    tree: dict[str, Any] = {"type": "scene", "integrator": _integrator(scene),
+                            "sensor": _sensor(scene)}
+    for name, mat in scene.materials.items():
+        tree[material_id(name)] = {
+            "type": BSDF_NAME,
+            "ki": Rgb(_t(mat.ki)), "ka": mat.ka, "kd": mat.kd, "ks": mat.ks, "n": mat.n,
+            "Od": Rgb(_t(mat.Od)), "Os": Rgb(_t(mat.Os)), "lobe": mat.lobe,
+        }
+    for i, light in enumerate(scene.lights):
+        if isinstance(light, PointLight):
+            tree[light_id(i)] = {"type": "point", "position": Point(_t(light.position)),
+                                 "intensity": Rgb(_t(light.intensity))}
+        elif isinstance(light, DirectionalLight):
+            tree[light_id(i)] = {"type": "directional", "direction": Vector(_t(light.direction)),
+                                 "irradiance": Rgb(_t(light.intensity))}
+    for i, obj in enumerate(scene.objects):
+        bsdf = Ref(material_id(obj.material))
+        if isinstance(obj, Sphere):
+            tree[f"object_{i}"] = {"type": "sphere", "center": Point(_t(obj.center)),
+                                   "radius": float(obj.radius), "bsdf": bsdf}
+        elif isinstance(obj, Rectangle):
+            tree[f"object_{i}"] = {"type": "rectangle", "to_world": Matrix(obj.to_world),
+                                   "bsdf": bsdf}
+    return tree
+
+
+def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
+    """Turn a translated tree into ``mi.load_dict`` input (current variant)."""
+    import mitsuba as mi
+
+    def convert(value: Any) -> Any:
+        if isinstance(value, dict):
+            return {k: convert(v) for k, v in value.items()}
+        if isinstance(value, Rgb):
+            return {"type": "rgb", "value": list(value.value)}
+        if isinstance(value, Point):
+            return mi.ScalarPoint3f(*value.value)
+        if isinstance(value, Vector):
+            return mi.ScalarVector3f(*value.value)
+        if isinstance(value, Matrix):
+            return mi.ScalarTransform4f(np.array(value.rows, dtype=np.float64))
+        if isinstance(value, Ref):
+            return {"type": "ref", "id": value.id}
+        return value
+
+    return convert(tree)

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from phongref import setups
 from phongref.errors import PhongrefError
@@ -26,7 +28,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _render_scene(scene, renderer: str):
     if renderer == "native":
-        from phongref.render import render
+        from phongref.native import render
 
         return render(scene)
     from phongref.mitsuba import render_mitsuba
@@ -69,6 +71,51 @@ def cmd_render(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_doctor(args: argparse.Namespace) -> int:
+    from phongref.mitsuba.doctor import report
+
+    print(report())
+    return EXIT_OK
+
+
+def _check_names(names: list[str]) -> list[str]:
+    for name in names:
+        setups.path(name)  # raises a SceneError for an unknown name
+    return names or setups.names()
+
+
+def cmd_references(args: argparse.Namespace) -> int:
+    from phongref import references
+
+    names = _check_names(args.names)
+    action = references.update if args.update else references.check
+    stale = 0
+    with progress_bar("references", len(names)) as advance:
+        statuses = []
+        for name in names:
+            statuses.extend(action([name]))
+            advance(name)
+    for st in statuses:
+        if st.ok:
+            state = "up to date"
+        else:
+            stale += 1
+            parts = [f"scene {st.scene}"] if st.scene != "ok" else []
+            if st.image != "ok":
+                parts.append(f"image {st.image}" + (f" (max rel. error {st.image_error:.2e})"
+                                                   if np.isfinite(st.image_error) else ""))
+            state = ("rewrote: " if args.update else "OUT OF DATE: ") + ", ".join(parts)
+        print(f"{st.name:<28} {state}")
+    root = references.reference_dir()
+    if args.update:
+        print(f"{stale} of {len(statuses)} references rewritten under {root}/")
+        return EXIT_OK
+    if stale:
+        print(f"{stale} of {len(statuses)} references out of date; run 'phongref references --update'")
+        return EXIT_FAIL
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="phongref", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -88,13 +135,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--renderer", choices=("native", "mitsuba"), default="native")
     p.set_defaults(func=cmd_render)
 
-    for extra in _EXTRA_COMMANDS:
-        extra(sub)
+    p = sub.add_parser("doctor", help="show the Mitsuba variant in use and why")
+    p.set_defaults(func=cmd_doctor)
+
+    p = sub.add_parser("references", help="check (or --update) the stored Mitsuba references")
+    p.add_argument("names", nargs="*", help="setups (default: all)")
+    p.add_argument("--update", action="store_true", help="rewrite references that are new or differ")
+    p.set_defaults(func=cmd_references)
     return parser
-
-
-#: Sub-command builders added by other modules (Mitsuba, report).
-_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,96 @@
+"""Write a translated scene tree as a Mitsuba 3 XML file.
+
+Mitsuba 3.9.1 ships no dict-to-XML writer. This one writes exactly the tree
+that :func:`phongref.mitsuba.translate.translate` produced, so ``mi.load_file``
+on the result (with phongref's plugins registered) rebuilds the scene that
+was rendered. Floats are written with ``repr`` (shortest round-trip form), so
+no value changes on the way.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+from phongref.image import atomic_path
+from phongref.mitsuba.translate import Matrix, Point, Ref, Rgb, Vector
+
+__all__ = ["to_xml", "write_xml"]
+
+#: Tag of a plugin by the key that holds it inside its parent.
+_TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
+               "sampler": "sampler", "rfilter": "rfilter", "bsdf": "bsdf", "emitter": "emitter"}
+#: Tag of a top-level plugin by its type.
+_TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "area": "emitter",
+                "constant": "emitter", "sphere": "shape", "rectangle": "shape",
+                "disk": "shape", "ply": "shape", "obj": "shape",
+                "classic_phong": "bsdf", "diffuse": "bsdf"}
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def _triple(el: ET.Element, value: tuple[float, float, float]) -> None:
+    el.set("x", _num(value[0]))
+    el.set("y", _num(value[1]))
+    el.set("z", _num(value[2]))
+
+
+def _property(parent: ET.Element, name: str, value: Any) -> None:
+    if isinstance(value, dict):
+        _plugin(parent, name, value)
+    elif isinstance(value, Ref):
+        ET.SubElement(parent, "ref", id=value.id, name=name)
+    elif isinstance(value, Rgb):
+        ET.SubElement(parent, "rgb", name=name, value=", ".join(map(_num, value.value)))
+    elif isinstance(value, Point):
+        _triple(ET.SubElement(parent, "point", name=name), value.value)
+    elif isinstance(value, Vector):
+        _triple(ET.SubElement(parent, "vector", name=name), value.value)
+    elif isinstance(value, Matrix):
+        tr = ET.SubElement(parent, "transform", name=name)
+        ET.SubElement(tr, "matrix", value=" ".join(_num(x) for row in value.rows for x in row))
+    elif isinstance(value, bool):
+        ET.SubElement(parent, "boolean", name=name, value="true" if value else "false")
+    elif isinstance(value, int):
+        ET.SubElement(parent, "integer", name=name, value=str(value))
+    elif isinstance(value, float):
+        ET.SubElement(parent, "float", name=name, value=_num(value))
+    elif isinstance(value, str):
+        ET.SubElement(parent, "string", name=name, value=value)
+    else:
+        raise TypeError(f"cannot write property {name!r} of type {type(value).__name__} to XML")
+
+
+def _plugin(parent: ET.Element, key: str, plugin: dict[str, Any], top_level: bool = False) -> None:
+    kind = plugin["type"]
+    tag = _TAG_BY_KEY.get(key) or _TAG_BY_TYPE.get(kind)
+    if tag is None:
+        raise TypeError(f"do not know the XML tag of plugin {key!r} (type {kind!r})")
+    el = ET.SubElement(parent, tag, type=kind)
+    if top_level and key not in _TAG_BY_KEY:
+        el.set("id", key)
+    for name, value in plugin.items():
+        if name != "type":
+            _property(el, name, value)
+
+
+def to_xml(tree: dict[str, Any], comment: str | None = None) -> str:
+    """The Mitsuba XML text of a translated scene tree."""
+    root = ET.Element("scene", version="3.0.0")
+    if comment:
+        root.append(ET.Comment(f" {comment} "))
+    for key, value in tree.items():
+        if key != "type":
+            _plugin(root, key, value, top_level=True)
+    ET.indent(root, space="    ")
+    return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write_xml(path: str | Path, tree: dict[str, Any], comment: str | None = None) -> None:
+    """Write :func:`to_xml` to ``path`` atomically."""
+    text = to_xml(tree, comment)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")

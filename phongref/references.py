@@ -1,0 +1,114 @@
+"""The stored Mitsuba references: exported scenes and regression images.
+
+``reference/scenes/NAME.xml`` is each built-in setup exported as a Mitsuba
+XML scene (what Mitsuba rendered, loadable with ``mi.load_file`` once
+phongref's plugins are registered); ``reference/images/NAME.exr`` is its
+Mitsuba render at the setup's own (test) resolution.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from phongref import setups
+from phongref.errors import PhongrefError
+from phongref.image import read_exr, write_exr
+
+__all__ = ["reference_dir", "scene_path", "image_path", "RefStatus", "check", "update",
+           "IMAGE_TOLERANCE"]
+
+ENV_DIR = "PHONGREF_REFERENCE_DIR"
+#: A stored image is out of date when a fresh render differs by more than
+#: this share of its maximum (llvm and scalar agree to ~1e-6).
+IMAGE_TOLERANCE = 1e-5
+
+
+def reference_dir() -> Path:
+    """``$PHONGREF_REFERENCE_DIR``, else ``reference/`` of the source checkout."""
+    env = os.environ.get(ENV_DIR)
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[1] / "reference"
+
+
+def scene_path(name: str, root: Path | None = None) -> Path:
+    return (root or reference_dir()) / "scenes" / f"{name}.xml"
+
+
+def image_path(name: str, root: Path | None = None) -> Path:
+    return (root or reference_dir()) / "images" / f"{name}.exr"
+
+
+def load_reference_image(name: str, root: Path | None = None) -> np.ndarray:
+    """The stored Mitsuba reference image of a setup."""
+    path = image_path(name, root)
+    if not path.is_file():
+        raise PhongrefError(f"{path}: no stored reference image for {name!r}; "
+                            "run 'phongref references --update'")
+    return read_exr(path)
+
+
+@dataclass(frozen=True)
+class RefStatus:
+    """Whether a setup's stored scene and image match a fresh translation/render."""
+
+    name: str
+    scene: str  # "ok", "new" or "differs"
+    image: str
+    image_error: float  # max |stored − fresh| / max(fresh); inf when missing
+
+    @property
+    def ok(self) -> bool:
+        return self.scene == "ok" and self.image == "ok"
+
+
+def _fresh(name: str, variant: str | None) -> tuple[str, np.ndarray]:
+    from phongref.mitsuba.render import render_mitsuba
+    from phongref.mitsuba.translate import translate
+    from phongref.mitsuba.xml import to_xml
+
+    scene = setups.load(name)
+    xml = to_xml(translate(scene), comment=f"phongref setup '{name}': {scene.description}")
+    return xml, render_mitsuba(scene, variant=variant)
+
+
+def _status(name: str, xml: str, image: np.ndarray, root: Path | None) -> RefStatus:
+    sp, ip = scene_path(name, root), image_path(name, root)
+    scene_state = "new" if not sp.is_file() else (
+        "ok" if sp.read_text(encoding="utf-8") == xml else "differs")
+    if not ip.is_file():
+        return RefStatus(name, scene_state, "new", float("inf"))
+    stored = read_exr(ip)
+    if stored.shape != image.shape:
+        return RefStatus(name, scene_state, "differs", float("inf"))
+    err = float(np.abs(stored - image).max() / max(float(image.max()), 1e-12))
+    return RefStatus(name, scene_state, "ok" if err <= IMAGE_TOLERANCE else "differs", err)
+
+
+def check(names: list[str] | None = None, variant: str | None = None,
+          root: Path | None = None) -> list[RefStatus]:
+    """Compare the stored references with a fresh translation and render."""
+    return [_status(n, *_fresh(n, variant), root) for n in (names or setups.names())]
+
+
+def update(names: list[str] | None = None, variant: str | None = None,
+           root: Path | None = None) -> list[RefStatus]:
+    """Rewrite the references that are new or differ; return their prior status."""
+    out = []
+    for name in names or setups.names():
+        xml, image = _fresh(name, variant)
+        status = _status(name, xml, image, root)
+        if status.scene != "ok":
+            sp = scene_path(name, root)
+            sp.parent.mkdir(parents=True, exist_ok=True)
+            tmp = sp.with_name(f".{sp.name}.tmp")
+            tmp.write_text(xml, encoding="utf-8")
+            os.replace(tmp, sp)
+        if status.image != "ok":
+            write_exr(image_path(name, root), image)
+        out.append(status)
+    return out

@@ -1,0 +1,59 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'ambient': Ambient light only, I = Ia·ka·Od (Foley eq. 16.2): uniform silhouettes. -->
+    <integrator type="classic">
+        <rgb name="Ia" value="1.0, 1.0, 1.0" />
+        <rgb name="background" value="0.0, 0.0, 0.0" />
+        <boolean name="shadows" value="false" />
+        <point name="eye" x="0.0" y="0.0" z="6.0" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45.0" />
+        <string name="fov_axis" value="x" />
+        <transform name="to_world">
+            <matrix value="-1.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 -1.0 6.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="96" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_matte">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.6" />
+        <float name="kd" value="0.0" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="0.9, 0.6, 0.3" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <bsdf type="classic_phong" id="mat_floor">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.3" />
+        <float name="kd" value="0.0" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="0.5, 0.5, 0.6" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <shape type="sphere" id="object_0">
+        <point name="center" x="0.0" y="0.2" z="0.0" />
+        <float name="radius" value="1.2" />
+        <ref id="mat_matte" name="bsdf" />
+    </shape>
+    <shape type="rectangle" id="object_1">
+        <transform name="to_world">
+            <matrix value="4.0 0.0 0.0 0.0 0.0 2.4492935982947064e-16 4.0 -1.0 0.0 -4.0 2.4492935982947064e-16 0.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <ref id="mat_floor" name="bsdf" />
+    </shape>
+</scene>

@@ -1,0 +1,56 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'attenuation_none': Light-source attenuation, no attenuation (fatt = 1): both surfaces look equally bright, their edge vanishes (two parallel surfaces of one material, lit from the eye). -->
+    <integrator type="classic">
+        <rgb name="Ia" value="1.0, 1.0, 1.0" />
+        <rgb name="background" value="0.0, 0.0, 0.0" />
+        <boolean name="shadows" value="false" />
+        <point name="eye" x="0.0" y="0.0" z="4.0" />
+        <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
+        <boolean name="fatt_clamp_light_0" value="false" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="50.0" />
+        <string name="fov_axis" value="x" />
+        <transform name="to_world">
+            <matrix value="-1.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 -1.0 4.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="96" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_paper">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.1" />
+        <float name="kd" value="0.8" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="1.0, 1.0, 1.0" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <emitter type="point" id="light_0">
+        <point name="position" x="0.0" y="0.0" z="4.0" />
+        <rgb name="intensity" value="1.0, 1.0, 1.0" />
+    </emitter>
+    <shape type="rectangle" id="object_0">
+        <transform name="to_world">
+            <matrix value="1.2 0.0 0.0 -1.2 0.0 2.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <ref id="mat_paper" name="bsdf" />
+    </shape>
+    <shape type="rectangle" id="object_1">
+        <transform name="to_world">
+            <matrix value="4.0 0.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 0.0 1.0 -2.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <ref id="mat_paper" name="bsdf" />
+    </shape>
+</scene>

@@ -1,0 +1,58 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'emissive': Emission only, I = ki (Foley eq. 16.1): flat self-luminous discs, no lights. -->
+    <integrator type="classic">
+        <rgb name="Ia" value="0.0, 0.0, 0.0" />
+        <rgb name="background" value="0.0, 0.0, 0.0" />
+        <boolean name="shadows" value="false" />
+        <point name="eye" x="0.0" y="0.0" z="6.0" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45.0" />
+        <string name="fov_axis" value="x" />
+        <transform name="to_world">
+            <matrix value="-1.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 -1.0 6.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="96" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_glow_red">
+        <rgb name="ki" value="0.9, 0.2, 0.1" />
+        <float name="ka" value="0.0" />
+        <float name="kd" value="0.0" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="1.0, 1.0, 1.0" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <bsdf type="classic_phong" id="mat_glow_blue">
+        <rgb name="ki" value="0.1, 0.3, 0.8" />
+        <float name="ka" value="0.0" />
+        <float name="kd" value="0.0" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="1.0, 1.0, 1.0" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <shape type="sphere" id="object_0">
+        <point name="center" x="-1.2" y="0.0" z="0.0" />
+        <float name="radius" value="1.0" />
+        <ref id="mat_glow_red" name="bsdf" />
+    </shape>
+    <shape type="sphere" id="object_1">
+        <point name="center" x="1.2" y="0.0" z="-1.0" />
+        <float name="radius" value="1.0" />
+        <ref id="mat_glow_blue" name="bsdf" />
+    </shape>
+</scene>

@@ -1,0 +1,49 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'phong_coloured': Phong with a coloured highlight, ks·Os·(R·V)^n with Os not white (Foley eq. 16.15): metal-like. -->
+    <integrator type="classic">
+        <rgb name="Ia" value="1.0, 1.0, 1.0" />
+        <rgb name="background" value="0.0, 0.0, 0.0" />
+        <boolean name="shadows" value="false" />
+        <point name="eye" x="0.0" y="0.0" z="5.0" />
+        <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
+        <boolean name="fatt_clamp_light_0" value="false" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="35.0" />
+        <string name="fov_axis" value="x" />
+        <transform name="to_world">
+            <matrix value="-1.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 -1.0 5.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="128" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_gold">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.1" />
+        <float name="kd" value="0.4" />
+        <float name="ks" value="0.6" />
+        <float name="n" value="20.0" />
+        <rgb name="Od" value="0.75, 0.55, 0.2" />
+        <rgb name="Os" value="1.0, 0.8, 0.3" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <emitter type="point" id="light_0">
+        <point name="position" x="3.0" y="2.0" z="5.0" />
+        <rgb name="intensity" value="1.0, 1.0, 1.0" />
+    </emitter>
+    <shape type="sphere" id="object_0">
+        <point name="center" x="0.0" y="0.0" z="0.0" />
+        <float name="radius" value="1.0" />
+        <ref id="mat_gold" name="bsdf" />
+    </shape>
+</scene>

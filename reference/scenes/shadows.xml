@@ -1,0 +1,69 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'shadows': Shadow rays decide each light's visibility (Whitted 1980): a sphere casting two shadows on a floor. -->
+    <integrator type="classic">
+        <rgb name="Ia" value="0.25, 0.25, 0.25" />
+        <rgb name="background" value="0.0, 0.0, 0.0" />
+        <boolean name="shadows" value="true" />
+        <point name="eye" x="0.0" y="2.5" z="6.0" />
+        <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
+        <boolean name="fatt_clamp_light_0" value="false" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45.0" />
+        <string name="fov_axis" value="x" />
+        <transform name="to_world">
+            <matrix value="-1.0 0.0 0.0 0.0 0.0 0.9230769230769231 -0.38461538461538464 2.5 -0.0 -0.38461538461538464 -0.9230769230769231 6.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="96" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_ball">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.2" />
+        <float name="kd" value="0.6" />
+        <float name="ks" value="0.3" />
+        <float name="n" value="30.0" />
+        <rgb name="Od" value="0.2, 0.5, 0.9" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <bsdf type="classic_phong" id="mat_floor">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.3" />
+        <float name="kd" value="0.8" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="0.9, 0.9, 0.8" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <emitter type="point" id="light_0">
+        <point name="position" x="-3.0" y="4.0" z="2.0" />
+        <rgb name="intensity" value="0.8, 0.8, 0.7" />
+    </emitter>
+    <emitter type="directional" id="light_1">
+        <vector name="direction" x="1.0" y="-1.5" z="-0.5" />
+        <rgb name="irradiance" value="0.4, 0.4, 0.5" />
+    </emitter>
+    <shape type="sphere" id="object_0">
+        <point name="center" x="0.0" y="0.0" z="0.0" />
+        <float name="radius" value="1.0" />
+        <ref id="mat_ball" name="bsdf" />
+    </shape>
+    <shape type="rectangle" id="object_1">
+        <transform name="to_world">
+            <matrix value="5.0 0.0 0.0 0.0 0.0 3.061616997868383e-16 5.0 -1.0 0.0 -5.0 3.061616997868383e-16 0.0 0.0 0.0 0.0 1.0" />
+        </transform>
+        <ref id="mat_floor" name="bsdf" />
+    </shape>
+</scene>

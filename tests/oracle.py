@@ -1,0 +1,197 @@
+"""An independent, deliberately plain evaluator of single pixel centres.
+
+It shares no code with phongref's renderer: the camera basis, the ray–shape
+hits and Foley's equations are written out again here, one ray at a time, in
+float64 Python arithmetic. Tests compare phongref's images against it at
+chosen pixels.
+"""
+
+from __future__ import annotations
+
+import math
+
+Vec = tuple[float, float, float]
+
+
+def sub(a: Vec, b: Vec) -> Vec:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def add(a: Vec, b: Vec) -> Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def mul(a: Vec, s: float) -> Vec:
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+def vdot(a: Vec, b: Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def unit(a: Vec) -> Vec:
+    return mul(a, 1.0 / math.sqrt(vdot(a, a)))
+
+
+def pixel_ray(scene, i: float, j: float) -> tuple[Vec, Vec]:
+    """Ray through film position (row i, column j) in pixel units (centre: +0.5).
+
+    Built from a right-handed (u, v, w) basis with w pointing backwards, the
+    textbook way, not from Mitsuba's look_at matrix.
+    """
+    cam, r = scene.camera, scene.render
+    w = unit(sub(cam.origin, cam.target))
+    u = unit(cross(cam.up, w))  # image right
+    v = cross(w, u)  # image up
+    half = math.tan(math.radians(cam.fov) / 2)
+    x = (2 * j / r.width - 1) * half
+    y = (1 - 2 * i / r.height) * half * r.height / r.width
+    return tuple(map(float, cam.origin)), unit(add(add(mul(u, x), mul(v, y)), mul(w, -1.0)))
+
+
+def _hit_sphere(o: Vec, d: Vec, obj) -> float | None:
+    oc = sub(o, obj.center)
+    b = vdot(oc, d)
+    c = vdot(oc, oc) - obj.radius**2
+    disc = b * b - c
+    if disc < 0:
+        return None
+    for t in (-b - math.sqrt(disc), -b + math.sqrt(disc)):
+        if t > 1e-9:
+            return t
+    return None
+
+
+def _rect_frame(obj) -> tuple[Vec, Vec, Vec, Vec]:
+    m = obj.to_world
+    p0 = (m[0][3], m[1][3], m[2][3])
+    ex = (m[0][0], m[1][0], m[2][0])
+    ey = (m[0][1], m[1][1], m[2][1])
+    return p0, ex, ey, unit(cross(ex, ey))
+
+
+def _hit_rectangle(o: Vec, d: Vec, obj) -> float | None:
+    p0, ex, ey, n = _rect_frame(obj)
+    denom = vdot(d, n)
+    if denom == 0:
+        return None
+    t = vdot(sub(p0, o), n) / denom
+    if t <= 1e-9:
+        return None
+    q = sub(add(o, mul(d, t)), p0)
+    # Solve q = a·ex + b·ey (2×2 normal equations).
+    exx, eyy, exy = vdot(ex, ex), vdot(ey, ey), vdot(ex, ey)
+    qx, qy = vdot(q, ex), vdot(q, ey)
+    det = exx * eyy - exy * exy
+    a = (qx * eyy - qy * exy) / det
+    b = (qy * exx - qx * exy) / det
+    return t if abs(a) <= 1 and abs(b) <= 1 else None
+
+
+def nearest(scene, o: Vec, d: Vec) -> tuple[float, int] | None:
+    """Nearest (t, object index) along a ray, or None."""
+    best = None
+    for k, obj in enumerate(scene.objects):
+        t = _hit_sphere(o, d, obj) if obj.type == "sphere" else _hit_rectangle(o, d, obj)
+        if t is not None and (best is None or t < best[0]):
+            best = (t, k)
+    return best
+
+
+def normal_at(obj, p: Vec) -> Vec:
+    if obj.type == "sphere":
+        return unit(sub(p, obj.center))
+    return _rect_frame(obj)[3]
+
+
+def shade_ray(scene, o: Vec, d: Vec) -> tuple[float, float, float]:
+    """Foley eq. 16.15 plus emission and depth cueing, written out for one ray."""
+    hit = nearest(scene, o, d)
+    if hit is None:
+        return tuple(scene.render.background)
+    t, k = hit
+    obj = scene.objects[k]
+    mat = scene.materials[obj.material]
+    p = add(o, mul(d, t))
+    N = normal_at(obj, p)
+    V = mul(d, -1.0)
+    if vdot(N, V) < 0:
+        N = mul(N, -1.0)  # two-sided surfaces
+    out = []
+    for c in range(3):
+        I = mat.ki[c] + scene.ambient[c] * mat.ka * mat.Od[c]
+        for light in scene.lights:
+            if light.type == "point":
+                to_l = sub(light.position, p)
+                dist = math.sqrt(vdot(to_l, to_l))
+                L = mul(to_l, 1 / dist)
+                att = light.attenuation
+                if att.kind == "none":
+                    fatt = 1.0
+                elif att.kind == "inverse_square":
+                    fatt = 1 / dist**2
+                else:
+                    c1, c2, c3 = att.c
+                    fatt = min(1 / (c1 + c2 * dist + c3 * dist**2), 1.0)
+            else:
+                L = unit(mul(light.direction, -1.0))
+                dist, fatt = math.inf, 1.0
+            NL = vdot(N, L)
+            if NL <= 0:
+                continue
+            if scene.render.shadows:
+                blocker = nearest(scene, add(p, mul(N, 1e-7)), L)
+                if blocker is not None and blocker[0] < dist:
+                    continue
+            if mat.lobe == "phong":
+                R = sub(mul(N, 2 * NL), L)
+                cos_lobe = vdot(R, V)
+            else:
+                cos_lobe = vdot(N, unit(add(L, V)))
+            spec = mat.ks * mat.Os[c] * max(cos_lobe, 0.0) ** mat.n
+            I += fatt * light.intensity[c] * (mat.kd * mat.Od[c] * NL + spec)
+        cue = scene.depth_cue
+        if cue is not None:
+            if t <= cue.near:
+                so = cue.s_near
+            elif t >= cue.far:
+                so = cue.s_far
+            else:
+                so = cue.s_far + (t - cue.far) * (cue.s_near - cue.s_far) / (cue.near - cue.far)
+            I = so * I + (1 - so) * cue.colour[c]
+        out.append(I)
+    return (out[0], out[1], out[2])
+
+
+def robust_pixel(scene, i: int, j: int, eps: float = 0.05) -> bool:
+    """Whether rays around the pixel centre all hit the same object with the
+    same set of lit/shadowed lights (so float32 vs float64 cannot disagree)."""
+
+    def signature(di: float, dj: float):
+        o, d = pixel_ray(scene, i + 0.5 + di, j + 0.5 + dj)
+        hit = nearest(scene, o, d)
+        if hit is None:
+            return None
+        t, k = hit
+        p = add(o, mul(d, t))
+        lit = []
+        for light in scene.lights:
+            L = (unit(sub(light.position, p)) if light.type == "point"
+                 else unit(mul(light.direction, -1.0)))
+            N = normal_at(scene.objects[k], p)
+            if vdot(N, mul(d, -1.0)) < 0:
+                N = mul(N, -1.0)
+            blocked = False
+            if scene.render.shadows:
+                b = nearest(scene, add(p, mul(N, 1e-7)), L)
+                far = (math.dist(light.position, p) if light.type == "point" else math.inf)
+                blocked = b is not None and b[0] < far
+            lit.append((vdot(N, L) > 0, blocked))
+        return k, tuple(lit)
+
+    ref = signature(0, 0)
+    return all(signature(di, dj) == ref for di in (-eps, eps) for dj in (-eps, eps))

@@ -1,0 +1,251 @@
+"""Mitsuba against native: every setup, every available variant, to float32 precision."""
+
+import os
+import subprocess
+import sys
+import textwrap
+import warnings
+
+import numpy as np
+import pytest
+
+from phongref import parse_scene, setups
+from phongref.mitsuba import variant as mv
+from phongref.native import render
+
+VARIANTS = [mv.FAST_VARIANT, mv.FALLBACK_VARIANT]
+
+
+def available(variant):
+    if variant == mv.FAST_VARIANT and mv.probe_variant(variant) is not None:
+        pytest.skip(f"{variant} cannot render here: {mv.probe_variant(variant)}")
+    return variant
+
+
+def max_rel_error(a, b):
+    return float(np.abs(a - b).max() / max(float(a.max()), 1e-12))
+
+
+@pytest.mark.parametrize("spp", [1, 4])
+@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("name", setups.names())
+def test_native_equals_mitsuba(name, variant, spp):
+    from phongref.mitsuba import render_mitsuba
+
+    scene = setups.load(name).with_render(width=64, height=48, spp=spp)
+    native = render(scene)
+    mitsuba = render_mitsuba(scene, variant=available(variant))
+    assert mitsuba.shape == native.shape == (48, 64, 3)
+    err = max_rel_error(native, mitsuba)
+    assert err <= 1e-5, f"{name} {variant} spp={spp}: max |native - mitsuba| = {err:.3e} of the maximum"
+
+
+def test_xml_export_renders_like_the_dict(tmp_path):
+    import mitsuba as mi
+
+    from phongref.mitsuba import render_mitsuba, set_variant
+    from phongref.mitsuba.translate import translate
+    from phongref.mitsuba.xml import write_xml
+
+    for name in ("multiple_lights", "depth_cue", "shadows", "blinn"):
+        scene = setups.load(name).with_render(width=40, height=30, spp=4)
+        path = tmp_path / f"{name}.xml"
+        write_xml(path, translate(scene))
+        set_variant(None)
+        loaded = np.array(mi.render(mi.load_file(str(path)), spp=4, seed=0))
+        np.testing.assert_array_equal(loaded, render_mitsuba(scene))
+
+
+def test_stored_references_are_up_to_date():
+    from phongref import references
+
+    stale = [s for s in references.check() if not s.ok]
+    assert not stale, ("out of date (run 'phongref references --update'): "
+                       + ", ".join(f"{s.name} (scene {s.scene}, image {s.image})" for s in stale))
+
+
+def test_reference_check_notices_a_change(tmp_path):
+    from phongref import references
+
+    references.update(["phong"], root=tmp_path)
+    assert all(s.ok for s in references.check(["phong"], root=tmp_path))
+    xml = references.scene_path("phong", tmp_path)
+    xml.write_text(xml.read_text().replace('name="ks" value="0.5"', 'name="ks" value="0.4"'))
+    from phongref.image import read_exr, write_exr
+
+    img = references.image_path("phong", tmp_path)
+    write_exr(img, read_exr(img) * 1.001)
+    (status,) = references.check(["phong"], root=tmp_path)
+    assert status.scene == "differs" and status.image == "differs"
+    (rewritten,) = references.update(["phong"], root=tmp_path)
+    assert not rewritten.ok
+    assert all(s.ok for s in references.check(["phong"], root=tmp_path))
+
+
+# --- variant choice ----------------------------------------------------------
+
+PROBE_CHILD = textwrap.dedent("""
+    import warnings, numpy as np
+    from phongref import setups
+    from phongref.mitsuba.variant import choose_variant
+    from phongref.mitsuba import render_mitsuba
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        choice = choose_variant()
+    img = render_mitsuba(setups.load("diffuse").with_render(width=8, height=8, spp=1))
+    print("CHOSEN", choice.name, len(caught), float(img.max()) > 0)
+    for w in caught:
+        print("WARNING", w.message)
+""")
+
+
+def run_child(tmp_path, **env):
+    full = os.environ.copy()
+    full.pop(mv.ENV_VARIANT, None)
+    full.update(env, XDG_CACHE_HOME=str(tmp_path / "cache"))
+    return subprocess.run([sys.executable, "-c", PROBE_CHILD], capture_output=True, text=True,
+                          env=full, timeout=600)
+
+
+def test_broken_llvm_falls_back_to_scalar(tmp_path):
+    bogus = tmp_path / "libLLVM.so"
+    bogus.write_text("this is not a shared library\n")
+    proc = run_child(tmp_path, DRJIT_LIBLLVM_PATH=str(bogus))
+    assert proc.returncode == 0, proc.stderr
+    assert "CHOSEN scalar_rgb 1 True" in proc.stdout
+    warning = [ln for ln in proc.stdout.splitlines() if ln.startswith("WARNING")]
+    assert len(warning) == 1 and "libLLVM >= 19" in warning[0]
+
+
+LLVM15 = "/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1"
+
+
+@pytest.mark.skipif(not os.path.exists(LLVM15), reason="no libLLVM 15 on this machine")
+def test_llvm15_abort_does_not_reach_the_caller(tmp_path):
+    """With LLVM 15 drjit may abort the process on AVX-512; only the probe may die."""
+    proc = run_child(tmp_path, DRJIT_LIBLLVM_PATH=LLVM15)
+    assert proc.returncode == 0, proc.stderr
+    assert "CHOSEN" in proc.stdout and " True" in proc.stdout
+
+
+def test_in_process_fallback_survives(tmp_path, monkeypatch):
+    monkeypatch.setenv("DRJIT_LIBLLVM_PATH", str(tmp_path / "missing.so"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv(mv.ENV_VARIANT, raising=False)
+    mv.probe_variant.cache_clear()
+    mv.choose_variant.cache_clear()
+    try:
+        with pytest.warns(mv.MitsubaFallbackWarning, match="scalar_rgb"):
+            choice = mv.choose_variant()
+        assert choice.name == "scalar_rgb" and choice.refused
+    finally:
+        mv.probe_variant.cache_clear()
+        mv.choose_variant.cache_clear()
+
+
+def test_forced_variant(monkeypatch):
+    from phongref.errors import RenderError
+
+    mv.choose_variant.cache_clear()
+    try:
+        monkeypatch.setenv(mv.ENV_VARIANT, "scalar_rgb")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert mv.choose_variant() == mv.VariantChoice("scalar_rgb", forced=True)
+        mv.choose_variant.cache_clear()
+        monkeypatch.setenv(mv.ENV_VARIANT, "cuda_ad_rgb")
+        with pytest.raises(RenderError, match="must be one of"):
+            mv.choose_variant()
+    finally:
+        mv.choose_variant.cache_clear()
+
+
+def test_doctor_reports(capsys):
+    from phongref.cli import main
+
+    assert main(["doctor"]) == 0
+    out = capsys.readouterr().out
+    for word in ("mitsuba", "drjit", "libLLVM", "variant"):
+        assert word in out
+
+
+# --- cross-checks against Mitsuba's own plugins only -------------------------
+
+def builtin_sensor(scene):
+    import mitsuba as mi
+
+    r, cam = scene.render, scene.camera
+    return {
+        "type": "perspective", "fov": cam.fov, "fov_axis": "x",
+        "to_world": mi.ScalarTransform4f().look_at(origin=cam.origin, target=cam.target, up=cam.up),
+        "film": {"type": "hdrfilm", "width": r.width, "height": r.height, "rfilter": {"type": "box"},
+                 "component_format": "float32", "pixel_format": "rgb"},
+        "sampler": {"type": "stratified", "sample_count": r.spp, "jitter": False},
+    }
+
+
+def single_light_scene(light):
+    # Mitsuba's direct integrator always casts shadow rays: so does this scene.
+    return parse_scene({
+        "render": {"width": 64, "height": 48, "spp": 4, "shadows": True},
+        "camera": {"origin": [0.5, 1.0, 5.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0},
+        "lights": [light],
+        "materials": {"m": {"kd": 0.7, "Od": [0.9, 0.6, 0.3]}},
+        "objects": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"},
+                    {"type": "sphere", "center": [1.6, 0.3, -1.0], "radius": 0.6, "material": "m"}],
+    }, "<cross-check>")
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("kind", ["point", "directional"])
+def test_builtin_diffuse_and_direct(variant, kind):
+    """Built-in diffuse (ρ/π·cos) under a light of π·Ip equals native Ip·kd·Od·(N·L)."""
+    import mitsuba as mi
+
+    from phongref.mitsuba import set_variant
+
+    set_variant(available(variant))
+    if kind == "point":
+        light = {"type": "point", "position": [-2.0, 3.0, 4.0], "intensity": [20.0, 30.0, 40.0],
+                 "attenuation": "inverse_square"}
+        emitter = {"type": "point", "position": light["position"],
+                   "intensity": {"type": "rgb", "value": list(np.pi * np.array(light["intensity"]))}}
+    else:
+        light = {"type": "directional", "direction": [1.0, -1.0, -2.0], "intensity": [0.5, 0.8, 1.0]}
+        emitter = {"type": "directional", "direction": light["direction"],
+                   "irradiance": {"type": "rgb", "value": list(np.pi * np.array(light["intensity"]))}}
+    scene = single_light_scene(light)
+    mat = scene.materials["m"]
+    reflectance = {"type": "rgb", "value": list(mat.kd * np.array(mat.Od))}
+    shapes = {f"s{i}": {"type": "sphere", "center": list(o.center), "radius": o.radius,
+                        "bsdf": {"type": "diffuse", "reflectance": reflectance}}
+              for i, o in enumerate(scene.objects)}
+    ms = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "sensor": builtin_sensor(scene),
+                       "light": emitter, **shapes})
+    mitsuba = np.array(mi.render(ms, spp=scene.render.spp, seed=0))
+    native = render(scene)
+    assert native.max() > 0.1
+    assert max_rel_error(native, mitsuba) <= 1e-5
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_builtin_area_emission(variant):
+    """Emission ki through Mitsuba's own area emitters equals the native emissive setup."""
+    import mitsuba as mi
+
+    from phongref.mitsuba import set_variant
+
+    set_variant(available(variant))
+    scene = setups.load("emissive").with_render(width=64, height=48, spp=4)
+    shapes = {}
+    for i, o in enumerate(scene.objects):
+        ki = scene.materials[o.material].ki
+        shapes[f"s{i}"] = {"type": "sphere", "center": list(o.center), "radius": o.radius,
+                           "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}},
+                           "emitter": {"type": "area", "radiance": {"type": "rgb", "value": list(ki)}}}
+    ms = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "sensor": builtin_sensor(scene),
+                       **shapes})
+    mitsuba = np.array(mi.render(ms, spp=scene.render.spp, seed=0))
+    native = render(scene)
+    assert native.max() > 0.5
+    assert max_rel_error(native, mitsuba) <= 1e-5

@@ -42,22 +42,26 @@ def primary_rays(camera: Camera, width: int, height: int, k: int,
     origin
         The eye position, ``(3,)`` float32: every primary ray starts there.
     directions
-        Unit ray directions, float32, shape ``(R, W, k, k, 3)`` ordered
-        (row, column, sub-row b, sub-column a).
+        Unit ray directions, float32, shape ``(N, 3)`` with
+        ``N = k·k·R·W`` ordered (sub-row b, sub-column a, row, column): each
+        stratum's samples for the whole band are contiguous, so the box
+        filter is a sum of k² slabs. The array is a view of ``(3, N)``
+        memory (structure of arrays), which keeps numpy's loops contiguous.
     """
     rows = rows or slice(0, height)
     to_world = camera.to_world()
     left, up, forward = to_world[:3, 0], to_world[:3, 1], to_world[:3, 2]
     tan_half = math.tan(math.radians(camera.fov) / 2)
     offsets = strata_offsets(k)
-    sx = (np.arange(width)[:, None] + offsets[None, :]) / width  # (W, k)
-    sy = (np.arange(rows.start, rows.stop)[:, None] + offsets[None, :]) / height  # (R, k)
+    sx = (np.arange(width)[None, :] + offsets[:, None]) / width  # (k, W)
+    sy = (np.arange(rows.start, rows.stop)[None, :] + offsets[:, None]) / height  # (k, R)
     # Camera +x points to the image's left (Mitsuba's look_at), so sx = 0 maps to +x.
-    x = (tan_half * (1 - 2 * sx)).astype(np.float32)
-    y = (tan_half * height / width * (1 - 2 * sy)).astype(np.float32)
-    f32 = np.float32
-    d = (forward.astype(f32)
-         + x[None, :, None, :, None] * left.astype(f32)
-         + y[:, None, :, None, None] * up.astype(f32))
-    d /= np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2)[..., None]
-    return to_world[:3, 3].astype(f32), d
+    x = (tan_half * (1 - 2 * sx)).astype(np.float32)[None, :, None, :]  # (1, k_a, 1, W)
+    y = (tan_half * height / width * (1 - 2 * sy)).astype(np.float32)[:, None, :, None]  # (k_b, 1, R, 1)
+    shape = (k, k, rows.stop - rows.start, width)
+    d = np.empty((3, *shape), dtype=np.float32)
+    for c in range(3):
+        d[c] = np.float32(forward[c]) + x * np.float32(left[c]) + y * np.float32(up[c])
+    d = d.reshape(3, -1)
+    d /= np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    return to_world[:3, 3].astype(np.float32), d.T

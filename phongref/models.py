@@ -31,6 +31,8 @@ __all__ = [
     "depth_cue",
     "reflect",
     "halfway",
+    "reflect_dot_view",
+    "halfway_dot_normal",
     "phong_specular",
     "blinn_specular",
     "local_illumination",
@@ -76,17 +78,18 @@ def ambient(Ia: ArrayLike, ka: ArrayLike, Od: ArrayLike) -> np.ndarray:
     >>> ambient([1.0, 1.0, 1.0], 0.3, [1.0, 0.5, 0.0])
     array([0.3 , 0.15, 0.  ])
     """
-    return np.asarray(Ia) * _scalar(ka) * np.asarray(Od)
+    # Per-sample arrays first: numpy then keeps their memory layout (fast).
+    return np.asarray(Od) * _scalar(ka) * np.asarray(Ia)
 
 
-def lambert_diffuse(Ip: ArrayLike, kd: ArrayLike, Od: ArrayLike, N_dot_L: ArrayLike) -> np.ndarray:
-    """Lambertian reflection ``Iλ = Ipλ·kd·Odλ·max(N·L, 0)`` (Foley et al. eqs. 16.4, 16.9).
+def lambert_diffuse(Ip: ArrayLike, kd: ArrayLike, Od: ArrayLike, N_dot_L: ArrayLike,
+                    fatt: ArrayLike = 1.0) -> np.ndarray:
+    """Lambertian reflection ``Iλ = fatt·Ipλ·kd·Odλ·max(N·L, 0)`` (Foley et al. eqs. 16.4, 16.9).
 
     Parameters
     ----------
     Ip
-        Light intensity reaching the point (``fatt·Ip`` for attenuated
-        lights), RGB ``(..., 3)``.
+        Light-source intensity, RGB ``(..., 3)``.
     kd
         Diffuse-reflection coefficient, ``(...)``.
     Od
@@ -94,6 +97,8 @@ def lambert_diffuse(Ip: ArrayLike, kd: ArrayLike, Od: ArrayLike, N_dot_L: ArrayL
     N_dot_L
         Cosine between the unit normal N and the unit direction L to the
         light, ``(...)``; clamped at 0 (a surface turned away gets nothing).
+    fatt
+        Light-source attenuation (:func:`fatt_foley` and friends), ``(...)``.
 
     Examples
     --------
@@ -102,7 +107,9 @@ def lambert_diffuse(Ip: ArrayLike, kd: ArrayLike, Od: ArrayLike, N_dot_L: ArrayL
            [0.25, 0.25, 0.25],
            [0.  , 0.  , 0.  ]])
     """
-    return np.asarray(Ip) * _scalar(np.asarray(kd) * np.maximum(N_dot_L, 0)) * np.asarray(Od)
+    # fmax, not maximum: an undefined (NaN) cosine contributes nothing.
+    scale = np.asarray(fatt) * np.asarray(kd) * np.fmax(N_dot_L, 0)
+    return np.asarray(Od) * _scalar(scale) * np.asarray(Ip)
 
 
 def fatt_none(d: ArrayLike) -> np.ndarray:
@@ -124,8 +131,8 @@ def fatt_foley(d: ArrayLike, c1: float, c2: float, c3: float) -> np.ndarray:
 
     Examples
     --------
-    >>> fatt_foley([0.5, 2.0], 1.0, 0.0, 0.25)
-    array([1. , 0.5])
+    >>> fatt_foley([0.5, 2.0], 0.25, 0.0, 0.25)
+    array([1. , 0.8])
     """
     d = np.asarray(d)
     return np.minimum(1 / (c1 + c2 * d + c3 * d * d), 1)
@@ -146,8 +153,9 @@ def depth_cue_factor(d: ArrayLike, near: float, far: float, s_near: float, s_far
 
 def depth_cue(I: ArrayLike, Idc: ArrayLike, so: ArrayLike) -> np.ndarray:
     """Depth cueing ``I'λ = so·Iλ + (1 − so)·Idcλ`` (Foley et al. eq. 16.11)."""
-    so = _scalar(so)
-    return so * np.asarray(I) + (1 - so) * np.asarray(Idc)
+    # Written Idc + so·(I − Idc): the same blend, with the per-sample array first.
+    Idc = np.asarray(Idc)
+    return (np.asarray(I) - Idc) * _scalar(so) + Idc
 
 
 def reflect(L: ArrayLike, N: ArrayLike) -> np.ndarray:
@@ -162,17 +170,40 @@ def halfway(L: ArrayLike, V: ArrayLike) -> np.ndarray:
     return H / _scalar(np.sqrt(dot(H, H)))
 
 
+def reflect_dot_view(N_dot_L: ArrayLike, N_dot_V: ArrayLike, L_dot_V: ArrayLike) -> np.ndarray:
+    """``R·V = 2(N·L)(N·V) − L·V``: eq. 16.16 dotted with V, without forming R.
+
+    Examples
+    --------
+    >>> float(reflect_dot_view(1.0, 1.0, 1.0))  # light, normal and viewer aligned
+    1.0
+    """
+    return 2 * np.asarray(N_dot_L) * N_dot_V - L_dot_V
+
+
+def halfway_dot_normal(N_dot_L: ArrayLike, N_dot_V: ArrayLike, L_dot_V: ArrayLike) -> np.ndarray:
+    """``N·H = (N·L + N·V)/|L + V|`` with ``|L + V| = √(2 + 2 L·V)`` (Foley et al. eq. 16.19).
+
+    Examples
+    --------
+    >>> float(halfway_dot_normal(0.0, 1.0, 0.0))  # L at 90° from V = N: H at 45°
+    0.7071067811865475
+    """
+    return (np.asarray(N_dot_L) + N_dot_V) / np.sqrt(2 + 2 * np.asarray(L_dot_V))
+
+
 def phong_specular(
-    Ip: ArrayLike, ks: ArrayLike, Os: ArrayLike, R_dot_V: ArrayLike, n: ArrayLike, N_dot_L: ArrayLike
+    Ip: ArrayLike, ks: ArrayLike, Os: ArrayLike, R_dot_V: ArrayLike, n: ArrayLike, N_dot_L: ArrayLike,
+    fatt: ArrayLike = 1.0,
 ) -> np.ndarray:
-    """Phong's specular term ``Iλ = Ipλ·ks·Osλ·max(R·V, 0)^n`` (Foley et al. eqs. 16.14, 16.15).
+    """Phong's specular term ``Iλ = fatt·Ipλ·ks·Osλ·max(R·V, 0)^n`` (Foley et al. eqs. 16.14, 16.15).
 
     There is no highlight where ``N·L <= 0``: the light is behind the surface.
 
     Parameters
     ----------
     Ip
-        Light intensity reaching the point (``fatt·Ip``), RGB ``(..., 3)``.
+        Light-source intensity, RGB ``(..., 3)``.
     ks
         Specular-reflection coefficient, ``(...)``.
     Os
@@ -184,25 +215,31 @@ def phong_specular(
         Specular-reflection exponent, ``(...)``, > 0.
     N_dot_L
         Cosine between N and L, ``(...)``.
+    fatt
+        Light-source attenuation, ``(...)``.
 
     Examples
     --------
     >>> phong_specular([1.0, 1.0, 1.0], 0.5, [1.0, 1.0, 1.0], 0.5, 2.0, 1.0)
     array([0.125, 0.125, 0.125])
     """
-    lobe = np.where(np.asarray(N_dot_L) > 0, np.maximum(R_dot_V, 0), 0) ** np.asarray(n)
-    return np.asarray(Ip) * _scalar(np.asarray(ks) * lobe) * np.asarray(Os)
+    # The cosine is kept in [0, 1] (above 1 only by rounding; NaN where L = -V
+    # leaves H undefined), so the power never overflows before it is masked.
+    lobe = np.fmin(np.fmax(R_dot_V, 0), 1) ** np.asarray(n) * (np.asarray(N_dot_L) > 0)
+    scale = np.asarray(fatt) * np.asarray(ks) * lobe
+    return np.asarray(Os) * _scalar(scale) * np.asarray(Ip)
 
 
 def blinn_specular(
-    Ip: ArrayLike, ks: ArrayLike, Os: ArrayLike, N_dot_H: ArrayLike, n: ArrayLike, N_dot_L: ArrayLike
+    Ip: ArrayLike, ks: ArrayLike, Os: ArrayLike, N_dot_H: ArrayLike, n: ArrayLike, N_dot_L: ArrayLike,
+    fatt: ArrayLike = 1.0,
 ) -> np.ndarray:
     """Blinn's variant ``Iλ = Ipλ·ks·Osλ·max(N·H, 0)^n`` (Foley et al. §16.2.5; Blinn 1977).
 
     Same parameters as :func:`phong_specular` with ``N·H`` in place of
     ``R·V``; an exponent about 4× Phong's gives a similar highlight.
     """
-    return phong_specular(Ip, ks, Os, N_dot_H, n, N_dot_L)
+    return phong_specular(Ip, ks, Os, N_dot_H, n, N_dot_L, fatt)
 
 
 def local_illumination(
@@ -210,7 +247,7 @@ def local_illumination(
     Ia: ArrayLike,
     ka: ArrayLike,
     Od: ArrayLike,
-    lights: list[tuple[ArrayLike, ArrayLike, ArrayLike]],
+    lights: list[tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]],
     kd: ArrayLike,
     ks: ArrayLike,
     Os: ArrayLike,
@@ -223,18 +260,18 @@ def local_illumination(
     Parameters
     ----------
     lights
-        One ``(fatt·Ip, N·L, R·V)`` triple per light; use ``N·H`` for the
-        third entry to get Blinn's model. The sum may exceed the displayable
+        One ``(Ip, fatt, N·L, R·V)`` tuple per light; use ``N·H`` for the
+        last entry to get Blinn's model. The sum may exceed the displayable
         maximum: it is not clamped.
 
     Examples
     --------
     >>> white = [1.0, 1.0, 1.0]
-    >>> local_illumination(0.0, white, 0.1, white, [(white, 1.0, 1.0)], 0.45, 0.5, white, 10.0)
+    >>> local_illumination(0.0, white, 0.1, white, [(white, 1.0, 1.0, 1.0)], 0.45, 0.5, white, 10.0)
     array([1.05, 1.05, 1.05])
     """
     I = emission(ki) + ambient(Ia, ka, Od)
-    for fatt_Ip, N_dot_L, R_dot_V in lights:
-        I = I + lambert_diffuse(fatt_Ip, kd, Od, N_dot_L)
-        I = I + phong_specular(fatt_Ip, ks, Os, R_dot_V, n, N_dot_L)
+    for Ip, fatt, N_dot_L, R_dot_V in lights:
+        I = I + lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
+        I = I + phong_specular(Ip, ks, Os, R_dot_V, n, N_dot_L, fatt)
     return I

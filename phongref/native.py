@@ -19,7 +19,7 @@ from phongref import models
 from phongref.camera import primary_rays
 from phongref.models import dot
 from phongref.scene import DirectionalLight, PointLight, Scene
-from phongref.shapes import Geometry, Hits
+from phongref.shapes import Geometry, Hits, vec_outer
 
 __all__ = ["render", "shade", "ShadingTables"]
 
@@ -31,7 +31,11 @@ f32 = np.float32
 
 @dataclass
 class ShadingTables:
-    """The scene's materials and lights as arrays, indexed by material id."""
+    """The scene's materials and lights as arrays, indexed by material id.
+
+    Colours are stored ``(3, M)`` so that gathering them per sample gives the
+    ``(3, N)`` memory layout the renderer works in.
+    """
 
     ki: np.ndarray
     ka: np.ndarray
@@ -48,11 +52,11 @@ class ShadingTables:
     def from_scene(cls, scene: Scene) -> ShadingTables:
         mats = list(scene.materials.values())
 
-        def col(attr: str, dtype=f32) -> np.ndarray:
-            return np.array([getattr(m, attr) for m in mats], dtype=dtype)
+        def col(attr: str) -> np.ndarray:
+            return np.array([getattr(m, attr) for m in mats], dtype=f32)
 
-        return cls(ki=col("ki"), ka=col("ka"), kd=col("kd"), ks=col("ks"), n=col("n"),
-                   Od=col("Od"), Os=col("Os"),
+        return cls(ki=col("ki").T.copy(), ka=col("ka"), kd=col("kd"), ks=col("ks"), n=col("n"),
+                   Od=col("Od").T.copy(), Os=col("Os").T.copy(),
                    blinn=np.array([m.lobe == "blinn" for m in mats], dtype=bool),
                    Ia=np.asarray(scene.ambient, f32),
                    background=np.asarray(scene.render.background, f32))
@@ -67,64 +71,85 @@ def _fatt(light: PointLight, d: np.ndarray) -> np.ndarray:
     return models.fatt_foley(d, *att.c)
 
 
+def _gather(table: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Per-sample values of a material table (colours: (3, M) → (N, 3) in (3, N) memory)."""
+    return np.take(table, m, axis=-1).T if table.ndim == 2 else np.take(table, m)
+
+
 def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | None = None
           ) -> np.ndarray:
     """Radiance of each hit under the local model (Foley et al. eq. 16.15 plus emission).
 
-    ``hits`` must be flat (one leading axis) and all valid. With
-    ``scene.render.shadows`` a shadow ray against ``geometry`` decides each
-    light's visibility. Depth cueing, when the scene asks for it, is applied
-    last, by the distance from the eye.
+    ``I = ki + Ia·ka·Od + Σ_lights fatt·Ip·[kd·Od·(N·L) + ks·Os·(R·V)^n]``,
+    then depth cueing by the distance from the eye when the scene asks for
+    it. ``hits`` must all be valid. With ``scene.render.shadows`` a shadow ray
+    against ``geometry`` decides each light's visibility. R·V and N·H are
+    formed from dot products (:func:`~phongref.models.reflect_dot_view`), not
+    from R and H vectors.
     """
     m = hits.material
     N, V, P = hits.n, hits.v, hits.p
-    Od, Os = tables.Od[m], tables.Os[m]
-    kd, ks, n = tables.kd[m], tables.ks[m], tables.n[m]
-    I = models.emission(tables.ki[m]) + models.ambient(tables.Ia, tables.ka[m], Od)
-    blinn = tables.blinn[m]
-    any_blinn, any_phong = bool(blinn.any()), not bool(blinn.all())
+    Od, Os = _gather(tables.Od, m), _gather(tables.Os, m)
+    kd, ks, n = _gather(tables.kd, m), _gather(tables.ks, m), _gather(tables.n, m)
+    I = models.emission(_gather(tables.ki, m)) + models.ambient(tables.Ia, _gather(tables.ka, m), Od)
+    blinn = _gather(tables.blinn, m)
+    any_blinn, all_blinn = bool(blinn.any()), bool(blinn.all())
+    N_dot_V = dot(N, V)
+    shadows = scene.render.shadows and geometry is not None
     for light in scene.lights:
         Ip = np.asarray(light.intensity, f32)
         if isinstance(light, DirectionalLight):
-            L = np.broadcast_to(-np.asarray(light.direction, f32)
-                                / f32(np.linalg.norm(light.direction)), P.shape)
-            dist = np.full(P.shape[:-1], np.inf, f32)
-            fatt_Ip = Ip
+            L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+            dist = _INF
+            fatt = f32(1)
         else:
             to_light = np.asarray(light.position, f32) - P
-            dist = np.sqrt(dot(to_light, to_light))
-            L = to_light / dist[..., None]
-            fatt_Ip = _fatt(light, dist)[..., None] * Ip
+            # A light exactly on the surface has no direction: L = 0, no light.
+            dist = np.maximum(np.sqrt(dot(to_light, to_light)), f32(1e-12))
+            L = to_light / dist[:, None]
+            fatt = _fatt(light, dist)
         N_dot_L = dot(N, L)
-        if scene.render.shadows and geometry is not None:
-            N_dot_L = np.where(_shadowed(geometry, P, N, L, dist, N_dot_L), f32(0), N_dot_L)
-        lobe = np.zeros_like(N_dot_L)
-        if any_phong:
-            lobe = dot(models.reflect(L, N), V)
-        if any_blinn:
-            lobe = np.where(blinn, dot(N, models.halfway(L, V)), lobe)
-        I += models.lambert_diffuse(fatt_Ip, kd, Od, N_dot_L)
-        I += models.phong_specular(fatt_Ip, ks, Os, lobe, n, N_dot_L)
+        if shadows:
+            N_dot_L = N_dot_L * ~_shadowed(geometry, P, N, L, dist)
+        L_dot_V = dot(L, V)
+        if all_blinn:
+            lobe = models.halfway_dot_normal(N_dot_L, N_dot_V, L_dot_V)
+        else:
+            lobe = models.reflect_dot_view(N_dot_L, N_dot_V, L_dot_V)
+            if any_blinn:
+                lobe = np.where(blinn, models.halfway_dot_normal(N_dot_L, N_dot_V, L_dot_V), lobe)
+        I += models.lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
+        I += models.phong_specular(Ip, ks, Os, lobe, n, N_dot_L, fatt)
     cue = scene.depth_cue
     if cue is not None:
         so = models.depth_cue_factor(hits.t, cue.near, cue.far, cue.s_near, cue.s_far)
         I = models.depth_cue(I, np.asarray(cue.colour, f32), so)
-    return I.astype(f32, copy=False)
+    return I
+
+
+_INF = f32(np.inf)
+
+
+#: Mitsuba's float32 ray epsilons (``math::RayEpsilon``, ``ShadowEpsilon``):
+#: 1500 and 15000 float32 ulps of 1.
+RAY_EPSILON = f32(2.0**-24 * 1500)
+SHADOW_EPSILON = f32(2.0**-24 * 15000)
 
 
 def _shadowed(geometry: Geometry, P: np.ndarray, N: np.ndarray, L: np.ndarray,
-              dist: np.ndarray, N_dot_L: np.ndarray) -> np.ndarray:
-    """Shadow rays towards the light for the points that face it."""
-    lit = N_dot_L > 0
-    out = np.zeros(lit.shape, dtype=bool)
-    if not lit.any():
-        return out
-    p, n = P[lit], N[lit]
-    # Leave the surface along N (the light's side) by a scale-aware epsilon.
-    eps = f32(1e-4) * (1 + np.abs(p).max(axis=-1))
-    origin = p + eps[..., None] * n
-    out[lit] = geometry.occluded(origin, L[lit], dist[lit] * f32(1 - 1e-4) - eps)
-    return out
+              dist: np.ndarray | np.float32) -> np.ndarray:
+    """Shadow rays from each point towards the light (blocked before the light?).
+
+    The origin leaves the surface along N by ``(1 + max|p|)·RayEpsilon`` and
+    the ray stops ``ShadowEpsilon`` short of the light, as Mitsuba's
+    ``spawn_ray_to`` does, so grazing shadow edges fall the same way in both
+    renderers. Where N·L <= 0 the light adds nothing anyway.
+    """
+    largest = np.maximum(np.maximum(np.abs(P[:, 0]), np.abs(P[:, 1])), np.abs(P[:, 2]))
+    origin = P + N * ((1 + largest) * RAY_EPSILON)[:, None]
+    if L.ndim == 1:  # a directional light: one direction for every ray
+        L = vec_outer(np.ones(P.shape[0], f32), L)
+    return geometry.occluded(origin, L, dist * (1 - SHADOW_EPSILON))
 
 
 def _render_band(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice
@@ -132,18 +157,23 @@ def _render_band(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: 
     r = scene.render
     k = r.strata
     origin, d = primary_rays(scene.camera, r.width, r.height, k, rows)
-    band_shape = d.shape[:2]
-    d = d.reshape(-1, 3)
     hits = geometry.trace(origin, d)
     valid = hits.valid
-    radiance = np.empty(d.shape, dtype=f32)
-    radiance[:] = tables.background
-    if valid.any():
-        sel = Hits(t=hits.t[valid], p=hits.p[valid], n=hits.n[valid], v=hits.v[valid],
-                   uv=hits.uv[valid], material=hits.material[valid])
-        radiance[valid] = shade(sel, scene, tables, geometry)
-    # Box filter: the mean of each pixel's k² stratum samples.
-    return radiance.reshape(*band_shape, k * k, 3).mean(axis=2, dtype=f32)
+    count = d.shape[0]
+    radiance = np.empty((3, count), dtype=f32)  # (3, N) memory
+    radiance[:] = tables.background[:, None]
+    idx = np.flatnonzero(valid)
+    if idx.size:
+        if idx.size < 0.6 * count:  # shade only the hits
+            radiance[:, idx] = shade(hits.take(idx), scene, tables, geometry).T
+        else:  # most samples hit: shading all and masking is cheaper
+            hits.material = np.maximum(hits.material, 0)
+            with np.errstate(all="ignore"):
+                shaded = shade(hits, scene, tables, geometry).T
+            np.copyto(radiance, shaded, where=valid)
+    # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
+    band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
+    return band.reshape(3, rows.stop - rows.start, r.width).transpose(1, 2, 0)
 
 
 def render(scene: Scene, *, threads: int | None = None,

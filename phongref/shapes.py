@@ -3,6 +3,10 @@
 Every stage after this one (shading, film) reads only the :class:`Hits`
 buffer, so a rasterizer for meshes or a ray tracer's bounce can fill the same
 buffer and reuse the shading unchanged.
+
+Layout: arrays of 3-vectors have shape ``(N, 3)`` but live in ``(3, N)``
+memory (see :func:`vec_empty`); numpy's loops then run over contiguous
+components, several times faster than over interleaved xyz.
 """
 
 from __future__ import annotations
@@ -14,42 +18,69 @@ import numpy as np
 from phongref.models import dot
 from phongref.scene import Object, Rectangle, Scene, Sphere
 
-__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle"]
+__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_empty", "vec_outer",
+           "vec_take"]
 
 _NO_HIT = np.float32(np.inf)
+f32 = np.float32
+
+
+def vec_empty(n: int) -> np.ndarray:
+    """An uninitialised ``(n, 3)`` float32 array stored as ``(3, n)``."""
+    return np.empty((3, n), dtype=f32).T
+
+
+def vec_outer(s: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``s[:, None] * c`` for a constant 3-vector ``c``, in ``(3, N)`` memory."""
+    return np.multiply.outer(np.asarray(c, f32), s).T
+
+
+def vec_take(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Rows ``idx`` of an ``(N, 3)`` array (or elements of an ``(N,)`` one), keeping the layout."""
+    if a.ndim == 2:
+        return np.take(a.T, idx, axis=1).T
+    return np.take(a, idx)
 
 
 @dataclass
 class Hits:
-    """Nearest hits of a batch of rays (all arrays share the leading shape).
+    """Nearest hits of a batch of N rays.
 
     Attributes
     ----------
     t
-        Distance along the (unit) ray, ``inf`` where the ray hit nothing.
+        Distance along the (unit) ray, ``(N,)``; ``inf`` where nothing was hit.
     p
-        Hit position, ``(..., 3)``.
+        Hit position, ``(N, 3)``.
     n
-        Unit normal N, turned to face the viewer, ``(..., 3)``.
+        Unit normal N, turned to face the viewer, ``(N, 3)``.
     v
-        Unit direction V from the hit towards the viewer, ``(..., 3)``.
-    uv
-        Surface parameterisation (Mitsuba's for each shape), ``(..., 2)``.
+        Unit direction V from the hit towards the viewer, ``(N, 3)``.
     material
-        Index into the scene's material table, -1 where nothing was hit.
+        Index into the scene's material table, ``(N,)``; -1 where nothing
+        was hit.
+    uv
+        Surface parameterisation (Mitsuba's for each shape), ``(N, 2)``,
+        when it was asked for (texture lookups), else None.
     """
 
     t: np.ndarray
     p: np.ndarray
     n: np.ndarray
     v: np.ndarray
-    uv: np.ndarray
     material: np.ndarray
+    uv: np.ndarray | None = None
 
     @property
     def valid(self) -> np.ndarray:
         """Where a ray hit something."""
         return self.material >= 0
+
+    def take(self, idx: np.ndarray) -> Hits:
+        """The hits at indices ``idx``."""
+        return Hits(t=vec_take(self.t, idx), p=vec_take(self.p, idx), n=vec_take(self.n, idx),
+                    v=vec_take(self.v, idx), material=vec_take(self.material, idx),
+                    uv=None if self.uv is None else np.take(self.uv, idx, axis=0))
 
 
 def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: float,
@@ -64,38 +95,36 @@ def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: f
     f = o - center
     b = -dot(f, d)
     # |f + b·d|² is the squared distance of the centre to the ray line.
-    l = f + b[..., None] * d
+    l = f + d * b[..., None]
     disc = radius * radius - dot(l, l)
-    hit = disc >= 0
-    sq = np.sqrt(np.where(hit, disc, 0))
-    q = b + np.copysign(sq, b)
+    q = b + np.copysign(np.sqrt(np.maximum(disc, 0)), b)
     c = dot(f, f) - radius * radius
     with np.errstate(divide="ignore", invalid="ignore"):
         t0 = c / q
-    t1 = q
-    near, far = np.minimum(t0, t1), np.maximum(t0, t1)
+    near, far = np.minimum(t0, q), np.maximum(t0, q)
     t = np.where(near > t_min, near, far)
-    return np.where(hit & (t > t_min), t, _NO_HIT).astype(np.float32, copy=False)
+    return np.where((disc >= 0) & (t > t_min), t, _NO_HIT).astype(f32, copy=False)
 
 
 def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray,
-                        t_min: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Nearest ``t > t_min`` where ``o + t·d`` meets a rectangle, and its uv.
+                        t_min: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest ``t > t_min`` where ``o + t·d`` meets a rectangle, and the local (x, y) there.
 
     The rectangle is [-1, 1]² in the z = 0 plane of its local frame;
-    ``to_local`` is the inverse of its 4×4 ``to_world``. As in Mitsuba,
-    ``uv = ((x + 1)/2, (y + 1)/2)`` in local coordinates.
+    ``to_local`` is the inverse of its 4×4 ``to_world``.
     """
-    m = to_local[:3, :3].astype(np.float32)
-    o_l = o @ m.T + to_local[:3, 3].astype(np.float32)
-    d_l = d @ m.T
+    m = to_local.astype(f32)
+
+    def local(row: int, v: np.ndarray, point: bool) -> np.ndarray:
+        out = m[row, 0] * v[..., 0] + m[row, 1] * v[..., 1] + m[row, 2] * v[..., 2]
+        return out + m[row, 3] if point else out
+
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = -o_l[..., 2] / d_l[..., 2]
-    x = o_l[..., 0] + t * d_l[..., 0]
-    y = o_l[..., 1] + t * d_l[..., 1]
+        t = -local(2, o, True) / local(2, d, False)
+    x = local(0, o, True) + t * local(0, d, False)
+    y = local(1, o, True) + t * local(1, d, False)
     hit = (t > t_min) & (np.abs(x) <= 1) & (np.abs(y) <= 1)
-    uv = np.stack([(x + 1) / 2, (y + 1) / 2], axis=-1)
-    return np.where(hit, t, _NO_HIT).astype(np.float32, copy=False), uv
+    return np.where(hit, t, _NO_HIT).astype(f32, copy=False), x, y
 
 
 class Geometry:
@@ -108,65 +137,70 @@ class Geometry:
         self._prep: list[tuple] = []
         for obj in self.objects:
             if isinstance(obj, Sphere):
-                self._prep.append((np.asarray(obj.center, np.float32), np.float32(obj.radius)))
+                self._prep.append((np.asarray(obj.center, f32), f32(obj.radius)))
             elif isinstance(obj, Rectangle):
-                m = obj.matrix()
-                to_local = np.linalg.inv(m)
+                to_local = np.linalg.inv(obj.matrix())
                 # Normals transform with the inverse transpose.
                 n = to_local[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-                self._prep.append((to_local, (n / np.linalg.norm(n)).astype(np.float32)))
+                self._prep.append((to_local, (n / np.linalg.norm(n)).astype(f32)))
             else:  # pragma: no cover - the parser rejects other types
                 raise TypeError(f"unsupported object {obj!r}")
 
-    def _intersect(self, i: int, o: np.ndarray, d: np.ndarray, t_min: float
-                   ) -> tuple[np.ndarray, np.ndarray | None]:
-        obj = self.objects[i]
-        if isinstance(obj, Sphere):
+    def _intersect(self, i: int, o: np.ndarray, d: np.ndarray, t_min: float = 0.0):
+        if isinstance(self.objects[i], Sphere):
             center, radius = self._prep[i]
             return intersect_sphere(o, d, center, radius, t_min), None
-        to_local, _ = self._prep[i]
-        return intersect_rectangle(o, d, to_local, t_min)
+        t, x, y = intersect_rectangle(o, d, self._prep[i][0], t_min)
+        return t, (x, y)
 
-    def trace(self, o: np.ndarray, d: np.ndarray) -> Hits:
-        """Nearest hit of each ray ``o + t·d`` (``d`` unit, ``o`` broadcastable)."""
-        shape = d.shape[:-1]
-        t = np.full(shape, _NO_HIT, dtype=np.float32)
-        which = np.full(shape, -1, dtype=np.int32)
-        uv = np.zeros((*shape, 2), dtype=np.float32)
+    def trace(self, o: np.ndarray, d: np.ndarray, want_uv: bool = False) -> Hits:
+        """Nearest hit of each ray ``o + t·d`` (``d`` unit ``(N, 3)``, ``o`` broadcastable)."""
+        count = d.shape[0]
+        t = np.full(count, _NO_HIT, dtype=f32)
+        which = np.full(count, -1, dtype=np.int32)
+        local = {}
         for i in range(len(self.objects)):
-            ti, uvi = self._intersect(i, o, d, 0.0)
+            ti, xy = self._intersect(i, o, d)
             closer = ti < t
-            t = np.where(closer, ti, t)
-            which[closer] = i
-            if uvi is not None:
-                uv[closer] = uvi[closer]
+            t = np.minimum(t, ti)
+            np.putmask(which, closer, i)
+            if xy is not None and want_uv:
+                local[i] = xy
         valid = which >= 0
-        p = o + np.where(valid, t, 0)[..., None] * d
-        n = np.zeros_like(d)
+        p = o + d * np.where(valid, t, 0)[:, None]
+        n = np.zeros((3, count), dtype=f32).T
+        uv = np.zeros((count, 2), dtype=f32) if want_uv else None
         for i, obj in enumerate(self.objects):
             sel = which == i
-            if not sel.any():
-                continue
             if isinstance(obj, Sphere):
                 center, radius = self._prep[i]
-                local = (p[sel] - center) / radius
-                n[sel] = local / np.sqrt(dot(local, local))[..., None]
-                # Mitsuba's sphere uv: u = φ/2π, v = θ/π with θ from +z.
-                phi = np.arctan2(local[..., 1], local[..., 0])
-                uv[sel, 0] = np.where(phi < 0, phi + 2 * np.pi, phi) / (2 * np.pi)
-                uv[sel, 1] = np.arccos(np.clip(local[..., 2], -1, 1)) / np.pi
+                n += (p - center) * sel[:, None]
             else:
-                n[sel] = self._prep[i][1]
+                n += vec_outer(sel, self._prep[i][1])
+            if uv is not None:
+                uv[sel] = self._uv(i, p[sel], local.get(i), sel)
+        n *= (1 / np.sqrt(np.maximum(dot(n, n), f32(1e-30))))[:, None]
         # Surfaces are two-sided: N faces the viewer (V = -d).
-        flip = dot(n, d) > 0
-        n[flip] = -n[flip]
+        n *= (1 - 2 * (dot(n, d) > 0).astype(f32))[:, None]
         material = np.where(valid, self.material[np.maximum(which, 0)], -1)
-        return Hits(t=t, p=p, n=n, v=-d, uv=uv, material=material)
+        return Hits(t=t, p=p, n=n, v=-d, material=material, uv=uv)
+
+    def _uv(self, i: int, p: np.ndarray, xy, sel: np.ndarray) -> np.ndarray:
+        if isinstance(self.objects[i], Sphere):
+            center, radius = self._prep[i]
+            q = (p - center) / radius
+            # Mitsuba's sphere: u = φ/2π, v = θ/π with θ measured from +z.
+            phi = np.arctan2(q[:, 1], q[:, 0])
+            u = np.where(phi < 0, phi + 2 * np.pi, phi) / (2 * np.pi)
+            v = np.arccos(np.clip(q[:, 2], -1, 1)) / np.pi
+        else:
+            # Mitsuba's rectangle: uv = ((x + 1)/2, (y + 1)/2) in local coordinates.
+            u, v = (xy[0][sel] + 1) / 2, (xy[1][sel] + 1) / 2
+        return np.stack([u, v], axis=-1)
 
     def occluded(self, o: np.ndarray, d: np.ndarray, t_max: np.ndarray) -> np.ndarray:
         """Whether anything lies on ``o + t·d`` for ``0 < t < t_max`` (shadow rays)."""
-        blocked = np.zeros(d.shape[:-1], dtype=bool)
+        blocked = np.zeros(np.broadcast_shapes(o.shape, d.shape)[:-1], dtype=bool)
         for i in range(len(self.objects)):
-            ti, _ = self._intersect(i, o, d, 0.0)
-            blocked |= ti < t_max
+            blocked |= self._intersect(i, o, d)[0] < t_max
         return blocked

@@ -24,7 +24,7 @@ from phongref.shapes import Geometry, Hits, vec_outer
 __all__ = ["render", "shade", "ShadingTables"]
 
 #: Samples per band: small enough for the working set to stay in cache.
-BAND_SAMPLES = 32768
+BAND_SAMPLES = 65536
 
 f32 = np.float32
 
@@ -71,9 +71,20 @@ def _fatt(light: PointLight, d: np.ndarray) -> np.ndarray:
     return models.fatt_foley(d, *att.c)
 
 
-def _gather(table: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """Per-sample values of a material table (colours: (3, M) → (N, 3) in (3, N) memory)."""
-    return np.take(table, m, axis=-1).T if table.ndim == 2 else np.take(table, m)
+def _gather(table: np.ndarray, m: np.ndarray) -> np.ndarray | np.float32:
+    """Per-sample values of a material table, indexed by material ids ``m``.
+
+    Colour tables are ``(3, M)`` and give ``(N, 3)`` in ``(3, N)`` memory;
+    scalar tables ``(M,)`` give ``(N,)``, or a plain scalar when every
+    material has the same value (the common case, and much cheaper).
+    """
+    first = table[..., :1]
+    uniform = bool((table == first).all())
+    if table.ndim == 2:
+        if uniform:
+            return np.multiply.outer(first[:, 0], np.ones(m.shape[0], f32)).T
+        return np.take(table, m, axis=-1).T
+    return first[0] if uniform else np.take(table, m)
 
 
 def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | None = None
@@ -91,11 +102,15 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     N, V, P = hits.n, hits.v, hits.p
     Od, Os = _gather(tables.Od, m), _gather(tables.Os, m)
     kd, ks, n = _gather(tables.kd, m), _gather(tables.ks, m), _gather(tables.n, m)
-    I = models.emission(_gather(tables.ki, m)) + models.ambient(tables.Ia, _gather(tables.ka, m), Od)
+    I = models.ambient(tables.Ia, _gather(tables.ka, m), Od)
+    if tables.ki.any():
+        I += models.emission(_gather(tables.ki, m))
     blinn = _gather(tables.blinn, m)
     any_blinn, all_blinn = bool(blinn.any()), bool(blinn.all())
     N_dot_V = dot(N, V)
     shadows = scene.render.shadows and geometry is not None
+    if shadows:
+        origin = _shadow_origins(P, N)
     for light in scene.lights:
         Ip = np.asarray(light.intensity, f32)
         if isinstance(light, DirectionalLight):
@@ -110,7 +125,7 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             fatt = _fatt(light, dist)
         N_dot_L = dot(N, L)
         if shadows:
-            N_dot_L = N_dot_L * ~_shadowed(geometry, P, N, L, dist)
+            N_dot_L = N_dot_L * ~_shadowed(geometry, origin, L, dist, hits.obj)
         L_dot_V = dot(L, V)
         if all_blinn:
             lobe = models.halfway_dot_normal(N_dot_L, N_dot_V, L_dot_V)
@@ -136,20 +151,26 @@ RAY_EPSILON = f32(2.0**-24 * 1500)
 SHADOW_EPSILON = f32(2.0**-24 * 15000)
 
 
-def _shadowed(geometry: Geometry, P: np.ndarray, N: np.ndarray, L: np.ndarray,
-              dist: np.ndarray | np.float32) -> np.ndarray:
-    """Shadow rays from each point towards the light (blocked before the light?).
+def _shadow_origins(P: np.ndarray, N: np.ndarray) -> np.ndarray:
+    """Shadow-ray origins: off the surface along N by ``(1 + max|p|)·RayEpsilon``.
 
-    The origin leaves the surface along N by ``(1 + max|p|)·RayEpsilon`` and
-    the ray stops ``ShadowEpsilon`` short of the light, as Mitsuba's
-    ``spawn_ray_to`` does, so grazing shadow edges fall the same way in both
-    renderers. Where N·L <= 0 the light adds nothing anyway.
+    This is Mitsuba's ``spawn_ray_to`` offset, so grazing shadow edges fall
+    the same way in both renderers. (Where N·L <= 0, the side N does not face
+    the light, the light adds nothing anyway.)
     """
     largest = np.maximum(np.maximum(np.abs(P[:, 0]), np.abs(P[:, 1])), np.abs(P[:, 2]))
-    origin = P + N * ((1 + largest) * RAY_EPSILON)[:, None]
+    return P + N * ((1 + largest) * RAY_EPSILON)[:, None]
+
+
+def _shadowed(geometry: Geometry, origin: np.ndarray, L: np.ndarray,
+              dist: np.ndarray | np.float32, start: np.ndarray) -> np.ndarray:
+    """Whether each shadow ray towards the light is blocked before it.
+
+    The ray stops ``ShadowEpsilon`` short of the light, as Mitsuba's does.
+    """
     if L.ndim == 1:  # a directional light: one direction for every ray
-        L = vec_outer(np.ones(P.shape[0], f32), L)
-    return geometry.occluded(origin, L, dist * (1 - SHADOW_EPSILON))
+        L = vec_outer(np.ones(origin.shape[0], f32), L)
+    return geometry.occluded(origin, L, dist * (1 - SHADOW_EPSILON), start)
 
 
 def _render_band(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice
@@ -157,20 +178,13 @@ def _render_band(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: 
     r = scene.render
     k = r.strata
     origin, d = primary_rays(scene.camera, r.width, r.height, k, rows)
-    hits = geometry.trace(origin, d)
-    valid = hits.valid
-    count = d.shape[0]
-    radiance = np.empty((3, count), dtype=f32)  # (3, N) memory
+    idx, hits = geometry.trace(origin, d)
+    radiance = np.empty((3, d.shape[0]), dtype=f32)  # (3, N) memory
     radiance[:] = tables.background[:, None]
-    idx = np.flatnonzero(valid)
-    if idx.size:
-        if idx.size < 0.6 * count:  # shade only the hits
-            radiance[:, idx] = shade(hits.take(idx), scene, tables, geometry).T
-        else:  # most samples hit: shading all and masking is cheaper
-            hits.material = np.maximum(hits.material, 0)
-            with np.errstate(all="ignore"):
-                shaded = shade(hits, scene, tables, geometry).T
-            np.copyto(radiance, shaded, where=valid)
+    if idx.size == d.shape[0]:
+        radiance[:] = shade(hits, scene, tables, geometry).T
+    elif idx.size:
+        radiance[:, idx] = shade(hits, scene, tables, geometry).T
     # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
     band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
     return band.reshape(3, rows.stop - rows.start, r.width).transpose(1, 2, 0)

@@ -59,6 +59,8 @@ class Hits:
     material
         Index into the scene's material table, ``(N,)``; -1 where nothing
         was hit.
+    obj
+        Index of the object hit, ``(N,)`` (-1 where nothing was hit).
     uv
         Surface parameterisation (Mitsuba's for each shape), ``(N, 2)``,
         when it was asked for (texture lookups), else None.
@@ -69,6 +71,7 @@ class Hits:
     n: np.ndarray
     v: np.ndarray
     material: np.ndarray
+    obj: np.ndarray
     uv: np.ndarray | None = None
 
     @property
@@ -80,6 +83,7 @@ class Hits:
         """The hits at indices ``idx``."""
         return Hits(t=vec_take(self.t, idx), p=vec_take(self.p, idx), n=vec_take(self.n, idx),
                     v=vec_take(self.v, idx), material=vec_take(self.material, idx),
+                    obj=vec_take(self.obj, idx),
                     uv=None if self.uv is None else np.take(self.uv, idx, axis=0))
 
 
@@ -153,23 +157,45 @@ class Geometry:
         t, x, y = intersect_rectangle(o, d, self._prep[i][0], t_min)
         return t, (x, y)
 
-    def trace(self, o: np.ndarray, d: np.ndarray, want_uv: bool = False) -> Hits:
-        """Nearest hit of each ray ``o + t·d`` (``d`` unit ``(N, 3)``, ``o`` broadcastable)."""
+    def nearest(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+        """Distance and object index of each ray's nearest hit (``inf``, -1 on a miss).
+
+        Also returns each rectangle's local (x, y) arrays, for uv.
+        """
         count = d.shape[0]
         t = np.full(count, _NO_HIT, dtype=f32)
         which = np.full(count, -1, dtype=np.int32)
         local = {}
         for i in range(len(self.objects)):
             ti, xy = self._intersect(i, o, d)
-            closer = ti < t
+            np.putmask(which, ti < t, i)
             t = np.minimum(t, ti)
-            np.putmask(which, closer, i)
-            if xy is not None and want_uv:
+            if xy is not None:
                 local[i] = xy
-        valid = which >= 0
-        p = o + d * np.where(valid, t, 0)[:, None]
-        n = np.zeros((3, count), dtype=f32).T
-        uv = np.zeros((count, 2), dtype=f32) if want_uv else None
+        return t, which, local
+
+    def trace(self, o: np.ndarray, d: np.ndarray, want_uv: bool = False
+              ) -> tuple[np.ndarray, Hits]:
+        """Nearest hits of the rays ``o + t·d`` (``d`` unit ``(N, 3)``, ``o`` broadcastable).
+
+        Returns
+        -------
+        idx
+            Indices of the rays that hit something.
+        hits
+            The buffer of those hits (compact: one entry per index). Normals
+            and the rest are only computed for rays that hit.
+        """
+        t, which, local = self.nearest(o, d)
+        count = t.shape[0]
+        idx = np.flatnonzero(which >= 0)
+        if idx.size < count:  # compact: everything below runs on hits only
+            t, which, d = vec_take(t, idx), vec_take(which, idx), vec_take(d, idx)
+            if o.ndim == 2:
+                o = vec_take(o, idx)
+        p = o + d * t[:, None]
+        n = np.zeros((3, idx.size), dtype=f32).T
+        uv = np.zeros((idx.size, 2), dtype=f32) if want_uv else None
         for i, obj in enumerate(self.objects):
             sel = which == i
             if isinstance(obj, Sphere):
@@ -177,15 +203,17 @@ class Geometry:
                 n += (p - center) * sel[:, None]
             else:
                 n += vec_outer(sel, self._prep[i][1])
-            if uv is not None:
-                uv[sel] = self._uv(i, p[sel], local.get(i), sel)
-        n *= (1 / np.sqrt(np.maximum(dot(n, n), f32(1e-30))))[:, None]
+            if uv is not None and sel.any():
+                xy = local.get(i)
+                uv[sel] = self._uv(i, p[sel], None if xy is None
+                                   else (xy[0][idx][sel], xy[1][idx][sel]))
+        if any(isinstance(obj, Sphere) for obj in self.objects):
+            n *= (1 / np.sqrt(dot(n, n)))[:, None]
         # Surfaces are two-sided: N faces the viewer (V = -d).
         n *= (1 - 2 * (dot(n, d) > 0).astype(f32))[:, None]
-        material = np.where(valid, self.material[np.maximum(which, 0)], -1)
-        return Hits(t=t, p=p, n=n, v=-d, material=material, uv=uv)
+        return idx, Hits(t=t, p=p, n=n, v=-d, material=self.material[which], obj=which, uv=uv)
 
-    def _uv(self, i: int, p: np.ndarray, xy, sel: np.ndarray) -> np.ndarray:
+    def _uv(self, i: int, p: np.ndarray, xy) -> np.ndarray:
         if isinstance(self.objects[i], Sphere):
             center, radius = self._prep[i]
             q = (p - center) / radius
@@ -195,12 +223,26 @@ class Geometry:
             v = np.arccos(np.clip(q[:, 2], -1, 1)) / np.pi
         else:
             # Mitsuba's rectangle: uv = ((x + 1)/2, (y + 1)/2) in local coordinates.
-            u, v = (xy[0][sel] + 1) / 2, (xy[1][sel] + 1) / 2
+            u, v = (xy[0] + 1) / 2, (xy[1] + 1) / 2
         return np.stack([u, v], axis=-1)
 
-    def occluded(self, o: np.ndarray, d: np.ndarray, t_max: np.ndarray) -> np.ndarray:
-        """Whether anything lies on ``o + t·d`` for ``0 < t < t_max`` (shadow rays)."""
+    def occluded(self, o: np.ndarray, d: np.ndarray, t_max: np.ndarray,
+                 start: np.ndarray | None = None) -> np.ndarray:
+        """Whether anything lies on ``o + t·d`` for ``0 < t < t_max`` (shadow rays).
+
+        ``start`` is the object each ray leaves from, when known. Spheres and
+        rectangles are convex or flat: a ray leaving one towards the side its
+        normal faces cannot meet it again, so that object is skipped for those
+        rays (compacting them out when they are many).
+        """
         blocked = np.zeros(np.broadcast_shapes(o.shape, d.shape)[:-1], dtype=bool)
         for i in range(len(self.objects)):
+            if start is not None:
+                own = start == i
+                if own.mean() > 0.25:
+                    rest = np.flatnonzero(~own)
+                    ti = self._intersect(i, vec_take(o, rest), vec_take(d, rest))[0]
+                    blocked[rest] |= ti < vec_take(t_max, rest) if np.ndim(t_max) else ti < t_max
+                    continue
             blocked |= self._intersect(i, o, d)[0] < t_max
         return blocked

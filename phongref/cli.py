@@ -116,6 +116,57 @@ def cmd_references(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _fmt_row(c) -> str:
+    m = c.metrics
+    verdict = "PASS" if c.passed else "FAIL"
+    return (f"{c.name:<28} {m.ssim:>8.6f} {m.psnr:>8.1f} {m.max_rel:>10.2e} {m.delta_e_mean:>9.2e} "
+            f"{m.flip_mean:>9.2e}  {verdict}")
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    import json
+
+    from phongref.compare import compare_setup
+
+    names = _check_names(args.names)
+    results = []
+    with progress_bar(f"comparing with {args.against}", len(names)) as advance:
+        for name in names:
+            results.append(compare_setup(name, against=args.against))
+            advance(name)
+    variant = None
+    if args.against == "mitsuba":
+        from phongref.mitsuba.variant import choose_variant
+
+        variant = choose_variant().name
+    passed = all(c.passed for c in results)
+    if args.json:
+        payload = {"against": args.against, "mitsuba_variant": variant, "passed": passed,
+                   "results": [c.as_dict() for c in results]}
+        print(json.dumps(_json_safe(payload), indent=2))
+    else:
+        print(f"{'setup':<28} {'SSIM':>8} {'PSNR dB':>8} {'max err':>10} {'ΔE2000':>9} {'FLIP':>9}  verdict")
+        for c in results:
+            print(_fmt_row(c))
+            for check in c.failures:
+                print(f"    {check.describe()}")
+        n_fail = sum(not c.passed for c in results)
+        print(f"{len(results) - n_fail} passed, {n_fail} failed (against {args.against}"
+              + (f", Mitsuba {variant}" if variant else "") + ")")
+    return EXIT_OK if passed else EXIT_FAIL
+
+
+def _json_safe(value):
+    """JSON has no infinity: write non-finite numbers as strings ("inf")."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return str(value)
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="phongref", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -134,6 +185,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="PNG encoding: sRGB (default) or the clamped linear values")
     p.add_argument("--renderer", choices=("native", "mitsuba"), default="native")
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("compare", help="compare native renders with Mitsuba (exit 1 on a failure)")
+    p.add_argument("names", nargs="*", help="setups (default: all)")
+    p.add_argument("--against", choices=("reference", "mitsuba"), default="reference",
+                   help="the stored reference images (default) or a fresh Mitsuba render")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("doctor", help="show the Mitsuba variant in use and why")
     p.set_defaults(func=cmd_doctor)
@@ -156,6 +214,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("phongref: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `phongref compare --json | head`
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

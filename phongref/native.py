@@ -125,7 +125,7 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             fatt = _fatt(light, dist)
         N_dot_L = dot(N, L)
         if shadows:
-            N_dot_L = N_dot_L * ~_shadowed(geometry, origin, L, dist, hits.obj)
+            N_dot_L = N_dot_L * ~_shadowed(geometry, origin, light, hits.obj)
         L_dot_V = dot(L, V)
         if all_blinn:
             lobe = models.halfway_dot_normal(N_dot_L, N_dot_V, L_dot_V)
@@ -162,14 +162,20 @@ def _shadow_origins(P: np.ndarray, N: np.ndarray) -> np.ndarray:
     return P + N * ((1 + largest) * RAY_EPSILON)[:, None]
 
 
-def _shadowed(geometry: Geometry, origin: np.ndarray, L: np.ndarray,
-              dist: np.ndarray | np.float32, start: np.ndarray) -> np.ndarray:
+def _shadowed(geometry: Geometry, origin: np.ndarray, light: DirectionalLight | PointLight,
+              start: np.ndarray) -> np.ndarray:
     """Whether each shadow ray towards the light is blocked before it.
 
-    The ray stops ``ShadowEpsilon`` short of the light, as Mitsuba's does.
+    As Mitsuba's ``spawn_ray_to``: the ray runs from the offset origin to
+    the light (its direction taken from the offset origin, which decides
+    grazing edges) and stops ``ShadowEpsilon`` short of it.
     """
-    if L.ndim == 1:  # a directional light: one direction for every ray
-        L = vec_outer(np.ones(origin.shape[0], f32), L)
+    if isinstance(light, DirectionalLight):
+        L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+        return geometry.occluded(origin, vec_outer(np.ones(origin.shape[0], f32), L), _INF, start)
+    to_light = np.asarray(light.position, f32) - origin
+    dist = np.sqrt(dot(to_light, to_light))
+    L = to_light / np.maximum(dist, f32(1e-12))[:, None]
     return geometry.occluded(origin, L, dist * (1 - SHADOW_EPSILON), start)
 
 

@@ -167,6 +167,25 @@ def _json_safe(value):
     return value
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from phongref.report import build_report
+
+    names = _check_names(args.names)
+    page, passed = build_report(args.output, names, galleries=not args.no_gallery)
+    print(f"wrote {page}" + ("" if passed else " (some comparisons FAIL: see the report)"))
+    return EXIT_OK if passed else EXIT_FAIL
+
+
+def cmd_gallery(args: argparse.Namespace) -> int:
+    from phongref.report import write_gallery
+
+    if args.size < 8:
+        raise PhongrefError(f"--size must be at least 8 pixels, got {args.size}")
+    page, passed = write_gallery(args.which, args.output, args.encoding, args.size, args.spp)
+    print(f"wrote {page}" + ("" if passed else " (some spheres FAIL: see the page)"))
+    return EXIT_OK if passed else EXIT_FAIL
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="phongref", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -192,6 +211,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the stored reference images (default) or a fresh Mitsuba render")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("report", help="the main job: both renderers, every setup, an HTML report")
+    p.add_argument("-o", "--output", default="reports", help="report folder (default: reports/)")
+    p.add_argument("names", nargs="*", help="setups (default: all)")
+    p.add_argument("--no-gallery", action="store_true", help="skip the sphere galleries")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("gallery", help="render Foley's Kd / Ka / specular sphere figures with both renderers")
+    p.add_argument("which", nargs="?", default="all", choices=("kd", "ka", "specular", "all"))
+    p.add_argument("-o", "--output", default="reports/gallery", help="folder (default: reports/gallery/)")
+    p.add_argument("--encoding", choices=ENCODINGS, default="linear",
+                   help="display encoding (default: linear, as Foley's figures)")
+    p.add_argument("--size", type=int, default=128, help="pixels per sphere image (default 128)")
+    p.add_argument("--spp", type=int, default=4, help="samples per pixel, a perfect square (default 4)")
+    p.set_defaults(func=cmd_gallery)
 
     p = sub.add_parser("doctor", help="show the Mitsuba variant in use and why")
     p.set_defaults(func=cmd_doctor)

@@ -49,9 +49,10 @@ class Check:
 
     def describe(self) -> str:
         t = self.threshold
-        text = f"{t.metric} {_fmt(self.measured)} {'ok' if self.passed else 'FAILS'} {t.op} {_fmt(t.value)}"
+        status = "ok" if self.passed else "FAILS"
+        text = f"{t.metric} {format_number(self.measured)} {status} {t.op} {format_number(t.value)}"
         if not self.passed:
-            text += f" (would pass at {t.op} {_fmt(self.would_pass_at)})"
+            text += f" (would pass at {t.op} {format_number(self.would_pass_at)})"
         return text
 
     def as_dict(self) -> dict:
@@ -61,7 +62,9 @@ class Check:
                 "reason": self.threshold.reason}
 
 
-def _fmt(x: float) -> str:
+def format_number(x: float) -> str:
+    """A number as a report shows it: 6 significant digits, or scientific when tiny."""
+    x = float(x)
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
     if x == 0 or 1e-3 <= abs(x) < 1e4:
@@ -106,7 +109,7 @@ def thresholds_for(name: str) -> list[Threshold]:
     for metric, t in DEFAULTS.items():
         if metric in OVERRIDES.get(name, {}):
             value, reason = OVERRIDES[name][metric]
-            t = Threshold(metric, t.op, value, f"{reason} (override; default {_fmt(t.value)})")
+            t = Threshold(metric, t.op, value, f"{reason} (override; default {format_number(t.value)})")
         out.append(t)
     return out
 

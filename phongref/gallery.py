@@ -1,0 +1,188 @@
+"""The lecture's sphere figures (Foley et al. Figs. 16.5, 16.10): Kd, Ka and specular sweeps.
+
+Each sphere is one scene rendered by both renderers and compared. The
+lecture gives the coefficients but not the light, the viewer or the display
+encoding; phongref's choices are in :data:`SETUP_NOTE` and on the page.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, never a window
+import matplotlib.pyplot as plt  # noqa: E402
+
+from phongref.compare import Comparison, compare_images  # noqa: E402
+from phongref.errors import PhongrefError  # noqa: E402
+from phongref.image import to_display  # noqa: E402
+from phongref.publish import display_png  # noqa: E402
+from phongref.scene import Scene, parse_scene  # noqa: E402
+
+__all__ = ["FIGURES", "SETUP_NOTE", "Sphere", "Figure", "figure_spheres", "render_figure",
+           "composite_png"]
+
+FIGURES = ("kd", "ka", "specular")
+
+LIGHT_DIRECTION = [1.0, -1.0, -1.0]
+CAMERA = {"origin": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 32.0}
+SETUP_NOTE = ("Each sphere: radius 1 at the origin, seen from (0, 0, 4) with a 32° horizontal field "
+              "of view; one white directional light travelling along (1, -1, -1), i.e. from the "
+              "upper left, in front (fatt = 1, as for a light at infinity); white Od and Os. "
+              "Display: values clamped to [0, 1] and shown linear (no gamma), as Foley's figures "
+              "show them, unless another encoding is named.")
+
+TITLES = {
+    "kd": "Diffuse reflection: Ip = 1, kd = 0.4, 0.55, 0.7, 0.85, 1.0 (no ambient)",
+    "ka": "Ambient and diffuse: Ia = Ip = 1, kd = 0.4, ka = 0.0, 0.15, 0.30, 0.45, 0.60",
+    "specular": ("Phong specular: Ia = Ip = 1, ka = 0.1, kd = 0.45; columns n = 3, 5, 10, 27, 200, "
+                 "rows ks = 0.1, 0.25, 0.5 (ka + kd + ks may exceed 1: highlights saturate)"),
+}
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """One sphere of a figure: its name, its label and its scene."""
+
+    name: str
+    label: str
+    row: int
+    col: int
+    scene: Scene
+
+
+@dataclass
+class Figure:
+    """A rendered figure: its spheres' comparisons, laid out in rows."""
+
+    key: str
+    title: str
+    spheres: list[Sphere]
+    comparisons: list[Comparison]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (max(s.row for s in self.spheres) + 1, max(s.col for s in self.spheres) + 1)
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.comparisons)
+
+
+def _scene(name: str, Ia: float, mat: dict, size: int, spp: int) -> Scene:
+    return parse_scene({
+        "description": name,
+        "render": {"width": size, "height": size, "spp": spp},
+        "camera": CAMERA,
+        "ambient": [Ia] * 3,
+        "lights": [{"type": "directional", "direction": LIGHT_DIRECTION, "intensity": [1.0, 1.0, 1.0]}],
+        "materials": {"sphere": mat},
+        "objects": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "sphere"}],
+    }, f"<gallery {name}>")
+
+
+def figure_spheres(key: str, size: int = 128, spp: int = 4) -> list[Sphere]:
+    """The spheres of figure ``key`` ("kd", "ka" or "specular")."""
+    if key == "kd":
+        return [Sphere(f"diffuse_kd{kd:g}", f"kd = {kd:g}", 0, i,
+                       _scene(f"diffuse_kd{kd:g}", 0.0, {"kd": kd}, size, spp))
+                for i, kd in enumerate((0.4, 0.55, 0.7, 0.85, 1.0))]
+    if key == "ka":
+        return [Sphere(f"ambient_ka{ka:g}", f"ka = {ka:.2f}", 0, i,
+                       _scene(f"ambient_ka{ka:g}", 1.0, {"ka": ka, "kd": 0.4}, size, spp))
+                for i, ka in enumerate((0.0, 0.15, 0.30, 0.45, 0.60))]
+    if key == "specular":
+        return [Sphere(f"specular_n{n:g}_ks{ks:g}", f"n = {n:g}, ks = {ks:g}", r, c,
+                       _scene(f"specular_n{n:g}_ks{ks:g}", 1.0,
+                              {"ka": 0.1, "kd": 0.45, "ks": ks, "n": n}, size, spp))
+                for r, ks in enumerate((0.1, 0.25, 0.5))
+                for c, n in enumerate((3.0, 5.0, 10.0, 27.0, 200.0))]
+    raise PhongrefError(f"unknown gallery {key!r}; choose one of {', '.join(FIGURES)} or all")
+
+
+def render_figure(key: str, size: int = 128, spp: int = 4, variant: str | None = None,
+                  advance: Callable[[str], None] | None = None) -> Figure:
+    """Render every sphere of a figure natively and with Mitsuba, and compare them."""
+    from phongref.mitsuba.render import render_mitsuba
+    from phongref.native import render
+
+    spheres = figure_spheres(key, size, spp)
+    comparisons = []
+    for s in spheres:
+        comparisons.append(compare_images(s.name, render(s.scene), render_mitsuba(s.scene, variant),
+                                          "mitsuba"))
+        if advance:
+            advance(s.name)
+    return Figure(key, TITLES[key], spheres, comparisons)
+
+
+def composite_png(path: Path, figure: Figure, which: str, encoding: str) -> None:
+    """The figure as one PNG, each sphere's parameters written under it.
+
+    ``which`` is ``"native"`` or ``"mitsuba"``.
+    """
+    rows, cols = figure.shape
+    fig, axes = plt.subplots(rows, cols, figsize=(1.9 * cols, 2.15 * rows), squeeze=False,
+                             facecolor="black")
+    for ax in axes.ravel():
+        ax.axis("off")
+    for s, c in zip(figure.spheres, figure.comparisons, strict=True):
+        ax = axes[s.row][s.col]
+        image = c.native if which == "native" else c.other
+        ax.imshow(to_display(image, encoding), interpolation="nearest")
+        ax.set_title(s.label, y=-0.16, color="white", fontsize=9)
+    fig.suptitle(f"{figure.title}\n({which})", color="white", fontsize=8)
+    fig.tight_layout()
+    from phongref.image import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100, facecolor="black")
+    plt.close(fig)
+
+
+def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
+    """Composites and per-sphere images of a figure under ``out``; template data."""
+    out.mkdir(parents=True, exist_ok=True)
+    composite_png(out / f"{figure.key}-native.png", figure, "native", encoding)
+    composite_png(out / f"{figure.key}-mitsuba.png", figure, "mitsuba", encoding)
+    cells = []
+    for s, c in zip(figure.spheres, figure.comparisons, strict=True):
+        display_png(out / f"{s.name}-native.png", c.native, encoding)
+        display_png(out / f"{s.name}-mitsuba.png", c.other, encoding)
+        cells.append({"name": s.name, "label": s.label, "row": s.row, "col": s.col,
+                      "passed": c.passed, "metrics": c.metrics, "checks": c.checks,
+                      "native": f"{s.name}-native.png", "mitsuba": f"{s.name}-mitsuba.png"})
+    rows, cols = figure.shape
+    grid = [[None] * cols for _ in range(rows)]
+    for cell in cells:
+        grid[cell["row"]][cell["col"]] = cell
+    return {"key": figure.key, "title": figure.title, "passed": figure.passed, "grid": grid,
+            "cells": cells, "native": f"{figure.key}-native.png",
+            "mitsuba": f"{figure.key}-mitsuba.png"}
+
+
+def gallery_count(keys: list[str]) -> int:
+    """How many spheres the figures ``keys`` hold (for progress bars)."""
+    return sum(len(figure_spheres(k, 8, 1)) for k in keys)
+
+
+def resolve_keys(which: str) -> list[str]:
+    """``"all"`` or one figure key → the list of keys."""
+    if which == "all":
+        return list(FIGURES)
+    if which not in FIGURES:
+        raise PhongrefError(f"unknown gallery {which!r}; choose one of {', '.join(FIGURES)} or all")
+    return [which]
+
+
+def build_gallery(out: Path, keys: list[str], encoding: str, size: int, spp: int,
+                  variant: str | None, advance: Callable[[str], None] | None = None) -> list[dict]:
+    """Render figures ``keys`` into ``out``; return their template data."""
+    return [write_figure_files(out, render_figure(k, size, spp, variant, advance), encoding)
+            for k in keys]
+
+
+__all__ += ["write_figure_files", "gallery_count", "resolve_keys", "build_gallery"]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import platform
 import shutil
+import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from datetime import datetime, timezone
@@ -53,9 +54,9 @@ def publish(out_dir: str | Path, page: str = "index.html") -> Iterator[tuple[Pat
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
-    run_dir = out / f"{RUN_PREFIX}{stamp}"
-    run_dir.mkdir()
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+    run_dir = Path(tempfile.mkdtemp(prefix=f"{RUN_PREFIX}{stamp}-", dir=out))
+    run_dir.chmod(0o755)
     html: list[str] = []
     try:
         yield run_dir, html.append

@@ -245,6 +245,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PhongrefError as exc:
         print(f"phongref: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except OSError as exc:  # e.g. an output folder that cannot be written
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"phongref: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("phongref: interrupted", file=sys.stderr)
         return 130

@@ -135,7 +135,8 @@ def fatt_foley(d: ArrayLike, c1: float, c2: float, c3: float) -> np.ndarray:
     array([1. , 0.8])
     """
     d = np.asarray(d)
-    return np.minimum(1 / (c1 + c2 * d + c3 * d * d), 1)
+    with np.errstate(over="ignore", divide="ignore"):  # 1/0 → inf, clamped to 1 below
+        return np.minimum(1 / (c1 + c2 * d + c3 * d * d), 1)
 
 
 def depth_cue_factor(d: ArrayLike, near: float, far: float, s_near: float, s_far: float) -> np.ndarray:

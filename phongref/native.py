@@ -3,7 +3,8 @@
 Each stage is a plain function of arrays. Images are rendered in bands of
 rows small enough to stay in cache (memory stays bounded whatever the image
 size), and bands are spread over a thread pool: numpy releases the GIL inside
-its array loops, so two cores render nearly twice as fast.
+its array loops (on the 2-core development VM that gains only ~1.2×: the
+loops are short and memory-bound).
 """
 
 from __future__ import annotations
@@ -185,12 +186,13 @@ def _render_band(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: 
     k = r.strata
     origin, d = primary_rays(scene.camera, r.width, r.height, k, rows)
     idx, hits = geometry.trace(origin, d)
-    radiance = np.empty((3, d.shape[0]), dtype=f32)  # (3, N) memory
-    radiance[:] = tables.background[:, None]
-    if idx.size == d.shape[0]:
-        radiance[:] = shade(hits, scene, tables, geometry).T
-    elif idx.size:
-        radiance[:, idx] = shade(hits, scene, tables, geometry).T
+    if idx.size == d.shape[0]:  # every sample hit something
+        radiance = np.ascontiguousarray(shade(hits, scene, tables, geometry).T)  # (3, N) memory
+    else:
+        radiance = np.empty((3, d.shape[0]), dtype=f32)
+        radiance[:] = tables.background[:, None]
+        if idx.size:
+            radiance[:, idx] = shade(hits, scene, tables, geometry).T
     # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
     band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
     return band.reshape(3, rows.stop - rows.start, r.width).transpose(1, 2, 0)
@@ -228,16 +230,15 @@ def render(scene: Scene, *, threads: int | None = None,
         return rows
 
     if threads == 1 or len(bands) == 1:
-        results = map(work, bands)
-    else:
-        pool = ThreadPoolExecutor(threads)
-        results = pool.map(work, bands)
-    try:
-        for rows in results:
+        for rows in bands:
+            work(rows)
             done += rows.stop - rows.start
             if progress is not None:
                 progress(done, r.height)
-    finally:
-        if threads != 1 and len(bands) != 1:
-            pool.shutdown(wait=True, cancel_futures=True)
+        return image
+    with ThreadPoolExecutor(threads) as pool:
+        for rows in pool.map(work, bands):
+            done += rows.stop - rows.start
+            if progress is not None:
+                progress(done, r.height)
     return image

@@ -144,6 +144,7 @@ def test_cli_bad_scene_one_line_exit_2(tmp_path):
     ["render", "phong", "-o", "x.tiff"],
     ["render", "phong", "-o", "x.png", "--spp", "5"],
     ["render", "-o", "x.png"],
+    ["render", "phong", "-o", "/proc/no/such/dir/x.png"],
     ["frobnicate"],
 ])
 def test_cli_usage_errors_exit_2(argv, tmp_path, monkeypatch, capsys):

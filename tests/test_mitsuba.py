@@ -249,3 +249,56 @@ def test_builtin_area_emission(variant):
     native = render(scene)
     assert native.max() > 0.5
     assert max_rel_error(native, mitsuba) <= 1e-5
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_rectangles_are_two_sided_in_both(variant):
+    """A rectangle whose normal faces away from the eye is lit like one facing it."""
+    from phongref.mitsuba import render_mitsuba
+
+    def scene(angle):
+        return parse_scene({
+            "render": {"width": 48, "height": 36, "spp": 4},
+            "camera": {"origin": [0.0, 0.5, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 50.0},
+            "ambient": [0.1, 0.1, 0.1],
+            "lights": [{"type": "point", "position": [1.0, 1.0, 3.0], "intensity": [4.0, 4.0, 4.0],
+                        "attenuation": "inverse_square"}],
+            "materials": {"m": {"ka": 1.0, "kd": 0.6, "ks": 0.4, "n": 15.0}},
+            "objects": [{"type": "rectangle", "material": "m",
+                         "transform": [{"rotate": [0.0, 1.0, 0.0], "angle": angle}]}],
+        })
+
+    front, back = scene(0.0), scene(180.0)
+    native_front = render(front)
+    assert native_front.max() > 0.3
+    np.testing.assert_allclose(render(back), native_front, rtol=1e-5, atol=1e-6)
+    assert max_rel_error(native_front, render_mitsuba(back, variant=available(variant))) <= 1e-5
+
+
+def test_uv_matches_mitsuba():
+    """The hit buffer's uv follows Mitsuba's parameterisation of spheres and rectangles."""
+    import mitsuba as mi
+
+    from phongref.camera import primary_rays
+    from phongref.mitsuba import load_mitsuba_scene
+    from phongref.shapes import Geometry
+
+    scene = parse_scene({
+        "render": {"width": 24, "height": 18},
+        "camera": {"origin": [0.3, 2.0, 5.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 60.0},
+        "materials": {"m": {"kd": 1.0}},
+        "objects": [{"type": "sphere", "center": [0.2, 0.1, -0.3], "radius": 0.9, "material": "m"},
+                    {"type": "rectangle", "material": "m",
+                     "transform": [{"scale": [3.0, 2.0, 1.0]}, {"rotate": [1.0, 0.0, 0.0], "angle": -80.0},
+                                   {"translate": [0.0, -1.0, 0.0]}]}],
+    })
+    origin, d = primary_rays(scene.camera, 24, 18, 1)
+    idx, hits = Geometry(scene).trace(origin, d, want_uv=True)
+    assert idx.size > 100 and set(np.unique(hits.obj)) == {0, 1}
+    ms = load_mitsuba_scene(scene, "scalar_rgb")
+    for k in range(0, idx.size, 7):
+        ray = mi.Ray3f(mi.Point3f(*map(float, origin)), mi.Vector3f(*map(float, d[idx[k]])))
+        si = ms.ray_intersect(ray)
+        assert si.is_valid()
+        np.testing.assert_allclose([si.uv.x, si.uv.y], hits.uv[k], atol=2e-5, err_msg=f"ray {idx[k]}")
+        np.testing.assert_allclose(si.t, hits.t[k], rtol=1e-5)

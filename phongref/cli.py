@@ -63,6 +63,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         return EXIT_OK
     if not args.scene:
         raise PhongrefError("name a setup or a scene file, or use --all (see 'phongref list')")
+    if Path(args.output).suffix.lower() not in (".png", ".exr"):  # fail before rendering
+        raise PhongrefError(f"{args.output}: unsupported image type; use .png or .exr")
     _, scene = setups.resolve(args.scene)
     scene = scene.with_render(**overrides)
     image = _render_scene(scene, args.renderer)

@@ -65,9 +65,21 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise PhongrefError("name a setup or a scene file, or use --all (see 'phongref list')")
     if Path(args.output).suffix.lower() not in (".png", ".exr"):  # fail before rendering
         raise PhongrefError(f"{args.output}: unsupported image type; use .png or .exr")
-    _, scene = setups.resolve(args.scene)
+    name, scene = setups.resolve(args.scene)
     scene = scene.with_render(**overrides)
-    image = _render_scene(scene, args.renderer)
+    if args.renderer == "native":
+        from phongref.native import render
+
+        with progress_bar(f"rendering {name}", scene.render.height) as advance:
+            done = [0]
+
+            def rows_done(rows: int, total: int) -> None:
+                advance("", rows - done[0])
+                done[0] = rows
+
+            image = render(scene, progress=rows_done)
+    else:
+        image = _render_scene(scene, args.renderer)
     write_image(args.output, image, args.encoding)
     print(f"wrote {args.output}")
     return EXIT_OK

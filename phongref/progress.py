@@ -12,8 +12,8 @@ __all__ = ["progress_bar"]
 
 
 @contextmanager
-def progress_bar(label: str, total: int) -> Iterator[Callable[[str], None]]:
-    """Yield ``advance(item_name)``; shows a bar of ``total`` steps on stderr."""
+def progress_bar(label: str, total: int) -> Iterator[Callable[..., None]]:
+    """Yield ``advance(item_name, steps=1)``; shows a bar of ``total`` steps on stderr."""
     console = Console(stderr=True)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("{task.fields[item]}"), TimeElapsedColumn())
@@ -21,7 +21,7 @@ def progress_bar(label: str, total: int) -> Iterator[Callable[[str], None]]:
                   disable=not console.is_terminal) as progress:
         task = progress.add_task(label, total=total, item="")
 
-        def advance(item: str) -> None:
-            progress.update(task, advance=1, item=item)
+        def advance(item: str, steps: int = 1) -> None:
+            progress.update(task, advance=steps, item=item)
 
         yield advance

@@ -302,3 +302,41 @@ def test_uv_matches_mitsuba():
         assert si.is_valid()
         np.testing.assert_allclose([si.uv.x, si.uv.y], hits.uv[k], atol=2e-5, err_msg=f"ray {idx[k]}")
         np.testing.assert_allclose(si.t, hits.t[k], rtol=1e-5)
+
+
+def test_random_scenes_agree():
+    """Hypothesis draws materials and lights; both renderers must still agree."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from phongref.mitsuba import render_mitsuba
+
+    unit = st.floats(0.0, 1.0)
+    rgb = st.tuples(unit, unit, unit).map(list)
+    light = st.one_of(
+        st.fixed_dictionaries({"type": st.just("point"), "intensity": rgb,
+                               "position": st.tuples(st.floats(-4, 4), st.floats(0.5, 4), st.floats(1.5, 5)).map(list),
+                               "attenuation": st.one_of(st.just("none"), st.just("inverse_square"),
+                                                        st.tuples(st.floats(0.1, 2), unit, unit).map(list))}),
+        st.fixed_dictionaries({"type": st.just("directional"), "intensity": rgb,
+                               "direction": st.tuples(st.floats(-1, 1), st.floats(-1, -0.2), st.floats(-1, 1)).map(list)}))
+    material = st.fixed_dictionaries({"ki": rgb, "ka": unit, "kd": unit, "ks": unit, "n": st.floats(1.0, 100.0),
+                                      "Od": rgb, "Os": rgb, "lobe": st.sampled_from(["phong", "blinn"])})
+
+    @settings(max_examples=30, deadline=None, derandomize=True, database=None)
+    @given(st.lists(light, min_size=1, max_size=3), material, material)
+    def check(lights, m1, m2):
+        scene = parse_scene({
+            "render": {"width": 40, "height": 30, "spp": 1},
+            "camera": {"origin": [0.0, 1.0, 5.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 45.0},
+            "ambient": [0.3, 0.3, 0.3], "lights": lights, "materials": {"a": m1, "b": m2},
+            "objects": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "a"},
+                        {"type": "rectangle", "material": "b",
+                         "transform": [{"scale": 4.0}, {"rotate": [1.0, 0.0, 0.0], "angle": -90.0},
+                                       {"translate": [0.0, -1.0, 0.0]}]}],
+        })
+        native, mitsuba = render(scene), render_mitsuba(scene)
+        if native.max() > 0:
+            assert max_rel_error(native, mitsuba) <= 1e-5
+
+    check()

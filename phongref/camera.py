@@ -23,8 +23,8 @@ def strata_offsets(k: int) -> np.ndarray:
 
 
 def primary_rays(camera: Camera, width: int, height: int, k: int,
-                 rows: slice | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Camera rays through the stratum centres of a band of image rows.
+                 rows: slice | None = None, cols: slice | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Camera rays through the stratum centres of a tile of the image.
 
     Parameters
     ----------
@@ -34,8 +34,8 @@ def primary_rays(camera: Camera, width: int, height: int, k: int,
         Image size in pixels.
     k
         Strata per pixel side (spp = k²).
-    rows
-        The band of rows to generate (all rows by default).
+    rows, cols
+        The tile's rows and columns (the whole image by default).
 
     Returns
     -------
@@ -43,22 +43,23 @@ def primary_rays(camera: Camera, width: int, height: int, k: int,
         The eye position, ``(3,)`` float32: every primary ray starts there.
     directions
         Unit ray directions, float32, shape ``(N, 3)`` with
-        ``N = k·k·R·W`` ordered (sub-row b, sub-column a, row, column): each
-        stratum's samples for the whole band are contiguous, so the box
+        ``N = k·k·R·C`` ordered (sub-row b, sub-column a, row, column): each
+        stratum's samples for the whole tile are contiguous, so the box
         filter is a sum of k² slabs. The array is a view of ``(3, N)``
         memory (structure of arrays), which keeps numpy's loops contiguous.
     """
     rows = rows or slice(0, height)
+    cols = cols or slice(0, width)
     to_world = camera.to_world()
     left, up, forward = to_world[:3, 0], to_world[:3, 1], to_world[:3, 2]
     tan_half = math.tan(math.radians(camera.fov) / 2)
     offsets = strata_offsets(k)
-    sx = (np.arange(width)[None, :] + offsets[:, None]) / width  # (k, W)
+    sx = (np.arange(cols.start, cols.stop)[None, :] + offsets[:, None]) / width  # (k, C)
     sy = (np.arange(rows.start, rows.stop)[None, :] + offsets[:, None]) / height  # (k, R)
     # Camera +x points to the image's left (Mitsuba's look_at), so sx = 0 maps to +x.
-    x = (tan_half * (1 - 2 * sx)).astype(np.float32)[None, :, None, :]  # (1, k_a, 1, W)
+    x = (tan_half * (1 - 2 * sx)).astype(np.float32)[None, :, None, :]  # (1, k_a, 1, C)
     y = (tan_half * height / width * (1 - 2 * sy)).astype(np.float32)[:, None, :, None]  # (k_b, 1, R, 1)
-    shape = (k, k, rows.stop - rows.start, width)
+    shape = (k, k, rows.stop - rows.start, cols.stop - cols.start)
     d = np.empty((3, *shape), dtype=np.float32)
     for c in range(3):
         d[c] = np.float32(forward[c]) + x * np.float32(left[c]) + y * np.float32(up[c])

@@ -24,7 +24,7 @@ from phongref.shapes import Geometry, Hits, vec_outer
 
 __all__ = ["render", "shade", "ShadingTables"]
 
-#: Samples per band: small enough for the working set to stay in cache.
+#: Samples per tile: small enough for the working set to stay in cache.
 BAND_SAMPLES = 65536
 
 f32 = np.float32
@@ -180,11 +180,11 @@ def _shadowed(geometry: Geometry, origin: np.ndarray, light: DirectionalLight | 
     return geometry.occluded(origin, L, dist * (1 - SHADOW_EPSILON), start)
 
 
-def _render_band(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice
+def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice
                  ) -> np.ndarray:
     r = scene.render
     k = r.strata
-    origin, d = primary_rays(scene.camera, r.width, r.height, k, rows)
+    origin, d = primary_rays(scene.camera, r.width, r.height, k, rows, cols)
     idx, hits = geometry.trace(origin, d)
     if idx.size == d.shape[0]:  # every sample hit something
         radiance = np.ascontiguousarray(shade(hits, scene, tables, geometry).T)  # (3, N) memory
@@ -195,7 +195,7 @@ def _render_band(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: 
             radiance[:, idx] = shade(hits, scene, tables, geometry).T
     # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
     band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
-    return band.reshape(3, rows.stop - rows.start, r.width).transpose(1, 2, 0)
+    return band.reshape(3, rows.stop - rows.start, cols.stop - cols.start).transpose(1, 2, 0)
 
 
 def render(scene: Scene, *, threads: int | None = None,
@@ -219,26 +219,34 @@ def render(scene: Scene, *, threads: int | None = None,
     r = scene.render
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
-    rows_per_band = max(1, BAND_SAMPLES // (r.width * r.spp))
-    bands = [slice(i, min(i + rows_per_band, r.height)) for i in range(0, r.height, rows_per_band)]
+    # Tiles of at most BAND_SAMPLES samples: whole rows where they fit, else
+    # runs of columns, so memory stays bounded for any width and spp.
+    rows_per_tile = max(1, BAND_SAMPLES // (r.width * r.spp))
+    cols_per_tile = min(r.width, max(1, BAND_SAMPLES // r.spp))
+    tiles = [(slice(i, min(i + rows_per_tile, r.height)), slice(j, min(j + cols_per_tile, r.width)))
+             for i in range(0, r.height, rows_per_tile) for j in range(0, r.width, cols_per_tile)]
     image = np.empty((r.height, r.width, 3), dtype=f32)
     threads = threads or min(os.cpu_count() or 1, 8)
-    done = 0
+    rows_done = 0
 
-    def work(rows: slice) -> slice:
-        image[rows] = _render_band(scene, geometry, tables, rows)
-        return rows
+    def work(tile: tuple[slice, slice]) -> tuple[slice, slice]:
+        rows, cols = tile
+        image[rows, cols] = _render_tile(scene, geometry, tables, rows, cols)
+        return tile
 
-    if threads == 1 or len(bands) == 1:
-        for rows in bands:
-            work(rows)
-            done += rows.stop - rows.start
+    def finished(tile: tuple[slice, slice]) -> None:
+        nonlocal rows_done
+        rows, cols = tile
+        if cols.stop == r.width:  # a row band is complete with its last tile
+            rows_done += rows.stop - rows.start
             if progress is not None:
-                progress(done, r.height)
+                progress(rows_done, r.height)
+
+    if threads == 1 or len(tiles) == 1:
+        for tile in tiles:
+            finished(work(tile))
         return image
     with ThreadPoolExecutor(threads) as pool:
-        for rows in pool.map(work, bands):
-            done += rows.stop - rows.start
-            if progress is not None:
-                progress(done, r.height)
+        for tile in pool.map(work, tiles):
+            finished(tile)
     return image

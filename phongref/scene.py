@@ -49,6 +49,8 @@ RGB = tuple[float, float, float]
 Vec3 = tuple[float, float, float]
 
 LOBES = ("phong", "blinn")
+#: Largest samples per pixel (256²): one pixel's samples must fit a render tile.
+MAX_SPP = 65536
 OBJECT_TYPES = ("sphere", "rectangle")
 #: Object types the format reserves for later issues.
 RESERVED_OBJECT_TYPES = {"mesh": "triangle meshes"}
@@ -355,6 +357,8 @@ def _parse_render(t: _Table) -> RenderSettings:
     )
     if math.isqrt(settings.spp) ** 2 != settings.spp:
         raise t.error("spp", f"must be a perfect square k² (1, 4, 9, 16, ...), got {settings.spp}")
+    if settings.spp > MAX_SPP:
+        raise t.error("spp", f"must be <= {MAX_SPP} (256²), got {settings.spp}")
     t.finish()
     return settings
 

@@ -119,8 +119,12 @@ def test_band_and_thread_split_do_not_change_the_image(monkeypatch):
     scene = sphere_scene([{"type": "point", "position": [2.0, 3.0, 4.0], "intensity": [1.0, 1.0, 1.0]}],
                          {"ka": 0.1, "kd": 0.5, "ks": 0.5, "n": 20.0}, shadows=True, size=(40, 30), spp=4)
     whole = render(scene, threads=1)
-    monkeypatch.setattr(r, "BAND_SAMPLES", 200)
+    monkeypatch.setattr(r, "BAND_SAMPLES", 200)  # bands of whole rows
     np.testing.assert_array_equal(render(scene, threads=2), whole)
+    monkeypatch.setattr(r, "BAND_SAMPLES", 50)  # tiles of 12 columns
+    rows = []
+    np.testing.assert_array_equal(render(scene, threads=2, progress=lambda d, t: rows.append(d)), whole)
+    assert rows == sorted(rows) and rows[-1] == 30
 
 
 def test_models_broadcast_over_any_shape():

@@ -68,6 +68,7 @@ CASES = [
     ("target-is-origin", ["camera", "target"], [0.0, 0.0, 5.0], "camera.target", "zero-length"),
     ("spp-not-square", ["render", "spp"], 8, "render.spp", "perfect square"),
     ("spp-zero", ["render", "spp"], 0, "render.spp", ">= 1"),
+    ("spp-too-many", ["render", "spp"], 257 * 257, "render.spp", "<= 65536"),
     ("no-such-material", ["objects", 0, "material"], "gold", "objects[0].material", "no material named 'gold'"),
     ("bad-lobe", ["materials", "m", "lobe"], "cook", "materials.m.lobe", "phong, blinn"),
     ("bad-light-type", ["lights", 0, "type"], "spot", "lights[0].type", "point, directional"),

@@ -173,11 +173,14 @@ class Sphere:
 class Rectangle:
     """The square [-1, 1]² of the z = 0 plane (normal +z) moved by ``to_world``.
 
-    ``to_world`` is a row-major 4×4 affine matrix stored as a tuple of rows.
+    ``steps`` are the file's transform steps, ``("scale", (sx, sy, sz))``,
+    ``("rotate", (axis, angle))`` or ``("translate", (tx, ty, tz))``, applied
+    in order; ``to_world`` is their row-major 4×4 matrix (a tuple of rows).
     """
 
     to_world: tuple[tuple[float, ...], ...]
     material: str
+    steps: tuple[tuple[str, Any], ...] = ()
     type: Literal["rectangle"] = "rectangle"
 
     def matrix(self) -> np.ndarray:
@@ -435,7 +438,7 @@ def _parse_material(name: str, t: _Table) -> Material:
     return mat
 
 
-def _parse_transform(t: _Table) -> np.ndarray:
+def _parse_transform(t: _Table) -> list[tuple[str, Any]]:
     ops = t.raw("transform", [])
     if not isinstance(ops, list):
         raise t.error("transform", f"must be an array of tables, got {_type_name(ops)}")
@@ -460,7 +463,7 @@ def _parse_transform(t: _Table) -> np.ndarray:
         else:
             steps.append(("translate", step.vector("translate")))
         step.finish()
-    return compose(steps)
+    return steps
 
 
 def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
@@ -477,8 +480,9 @@ def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
     if kind == "sphere":
         obj = Sphere(t.vector("center"), t.number("radius", positive=True), material)
     else:
-        m = _parse_transform(t)
-        obj = Rectangle(tuple(tuple(float(x) for x in row) for row in m), material)
+        steps = _parse_transform(t)
+        obj = Rectangle(tuple(tuple(float(x) for x in row) for row in compose(steps)), material,
+                        tuple(steps))
     t.finish()
     return obj
 

@@ -17,7 +17,7 @@ import numpy as np
 from phongref.mitsuba.plugins import BSDF_NAME, INTEGRATOR_NAME
 from phongref.scene import DirectionalLight, PointLight, Rectangle, Scene, Sphere
 
-__all__ = ["Rgb", "Point", "Vector", "Matrix", "Ref", "translate", "to_mitsuba_dict",
+__all__ = ["Rgb", "Point", "Vector", "LookAt", "Steps", "Ref", "translate", "to_mitsuba_dict",
            "material_id", "light_id"]
 
 
@@ -43,10 +43,20 @@ class Vector:
 
 
 @dataclass(frozen=True)
-class Matrix:
-    """A ``to_world`` transform given by its 4×4 matrix (``<transform><matrix>``)."""
+class LookAt:
+    """A camera ``to_world`` built by Mitsuba's own ``look_at`` (``<transform><lookat>``)."""
 
-    rows: tuple[tuple[float, ...], ...]
+    origin: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Steps:
+    """A ``to_world`` built by Mitsuba from scale / rotate / translate steps, in order
+    (``<transform>`` with one child per step)."""
+
+    steps: tuple[tuple[str, object], ...]
 
 
 @dataclass(frozen=True)
@@ -91,13 +101,12 @@ def _integrator(scene: Scene) -> dict[str, Any]:
 
 
 def _sensor(scene: Scene) -> dict[str, Any]:
-    r = scene.render
-    m = scene.camera.to_world()
+    r, cam = scene.render, scene.camera
     return {
         "type": "perspective",
         "fov": float(scene.camera.fov),
         "fov_axis": "x",
-        "to_world": Matrix(tuple(tuple(float(x) for x in row) for row in m)),
+        "to_world": LookAt(_t(cam.origin), _t(cam.target), _t(cam.up)),
         "film": {
             "type": "hdrfilm",
             "width": r.width,
@@ -134,7 +143,7 @@ def translate(scene: Scene) -> dict[str, Any]:
             tree[f"object_{i}"] = {"type": "sphere", "center": Point(_t(obj.center)),
                                    "radius": float(obj.radius), "bsdf": bsdf}
         elif isinstance(obj, Rectangle):
-            tree[f"object_{i}"] = {"type": "rectangle", "to_world": Matrix(obj.to_world),
+            tree[f"object_{i}"] = {"type": "rectangle", "to_world": Steps(obj.steps),
                                    "bsdf": bsdf}
     return tree
 
@@ -142,6 +151,11 @@ def translate(scene: Scene) -> dict[str, Any]:
 def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
     """Turn a translated tree into ``mi.load_dict`` input (current variant)."""
     import mitsuba as mi
+
+    def _single(m):
+        # In double precision, then rounded once, as Mitsuba's XML loader does:
+        # a scene loaded from the exported XML then renders bit for bit the same.
+        return mi.ScalarTransform4f(np.array(m.matrix, dtype=np.float64).reshape(4, 4))
 
     def convert(value: Any) -> Any:
         if isinstance(value, dict):
@@ -152,8 +166,21 @@ def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
             return mi.ScalarPoint3f(*value.value)
         if isinstance(value, Vector):
             return mi.ScalarVector3f(*value.value)
-        if isinstance(value, Matrix):
-            return mi.ScalarTransform4f(np.array(value.rows, dtype=np.float64))
+        if isinstance(value, LookAt):
+            m = mi.ScalarTransform4d().look_at(origin=value.origin, target=value.target, up=value.up)
+            return _single(m)
+        if isinstance(value, Steps):
+            # Mitsuba computes the matrix itself; each step left-multiplies.
+            m = mi.ScalarTransform4d()
+            for kind, v in value.steps:
+                if kind == "scale":
+                    step = mi.ScalarTransform4d().scale(list(v))
+                elif kind == "rotate":
+                    step = mi.ScalarTransform4d().rotate(axis=list(v[0]), angle=float(v[1]))
+                else:
+                    step = mi.ScalarTransform4d().translate(list(v))
+                m = step @ m
+            return _single(m)
         if isinstance(value, Ref):
             return {"type": "ref", "id": value.id}
         return value

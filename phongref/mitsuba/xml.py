@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from phongref.image import atomic_path
-from phongref.mitsuba.translate import Matrix, Point, Ref, Rgb, Vector
+from phongref.mitsuba.translate import LookAt, Point, Ref, Rgb, Steps, Vector
 
 __all__ = ["to_xml", "write_xml"]
 
@@ -32,6 +32,10 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
+def _csv(value: tuple[float, float, float]) -> str:
+    return ", ".join(map(_num, value))
+
+
 def _triple(el: ET.Element, value: tuple[float, float, float]) -> None:
     el.set("x", _num(value[0]))
     el.set("y", _num(value[1]))
@@ -44,14 +48,24 @@ def _property(parent: ET.Element, name: str, value: Any) -> None:
     elif isinstance(value, Ref):
         ET.SubElement(parent, "ref", id=value.id, name=name)
     elif isinstance(value, Rgb):
-        ET.SubElement(parent, "rgb", name=name, value=", ".join(map(_num, value.value)))
+        ET.SubElement(parent, "rgb", name=name, value=_csv(value.value))
     elif isinstance(value, Point):
         _triple(ET.SubElement(parent, "point", name=name), value.value)
     elif isinstance(value, Vector):
         _triple(ET.SubElement(parent, "vector", name=name), value.value)
-    elif isinstance(value, Matrix):
+    elif isinstance(value, LookAt):
         tr = ET.SubElement(parent, "transform", name=name)
-        ET.SubElement(tr, "matrix", value=" ".join(_num(x) for row in value.rows for x in row))
+        ET.SubElement(tr, "lookat", origin=_csv(value.origin), target=_csv(value.target), up=_csv(value.up))
+    elif isinstance(value, Steps):
+        tr = ET.SubElement(parent, "transform", name=name)  # children apply in order
+        for kind, v in value.steps:
+            if kind == "rotate":
+                axis, angle = v
+                el = ET.SubElement(tr, "rotate")
+                _triple(el, axis)
+                el.set("angle", _num(angle))
+            else:
+                _triple(ET.SubElement(tr, kind), v)
     elif isinstance(value, bool):
         ET.SubElement(parent, "boolean", name=name, value="true" if value else "false")
     elif isinstance(value, int):

@@ -11,7 +11,7 @@
         <float name="fov" value="45.0" />
         <string name="fov_axis" value="x" />
         <transform name="to_world">
-            <matrix value="-1.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 -1.0 6.0 0.0 0.0 0.0 1.0" />
+            <lookat origin="0.0, 0.0, 6.0" target="0.0, 0.0, 0.0" up="0.0, 1.0, 0.0" />
         </transform>
         <film type="hdrfilm">
             <integer name="width" value="128" />
@@ -52,7 +52,9 @@
     </shape>
     <shape type="rectangle" id="object_1">
         <transform name="to_world">
-            <matrix value="4.0 0.0 0.0 0.0 0.0 2.4492935982947064e-16 4.0 -1.0 0.0 -4.0 2.4492935982947064e-16 0.0 0.0 0.0 0.0 1.0" />
+            <scale x="4.0" y="4.0" z="4.0" />
+            <rotate x="1.0" y="0.0" z="0.0" angle="-90.0" />
+            <translate x="0.0" y="-1.0" z="0.0" />
         </transform>
         <ref id="mat_floor" name="bsdf" />
     </shape>

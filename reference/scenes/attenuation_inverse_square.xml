@@ -13,7 +13,7 @@
         <float name="fov" value="50.0" />
         <string name="fov_axis" value="x" />
         <transform name="to_world">
-            <matrix value="-1.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 -1.0 4.0 0.0 0.0 0.0 1.0" />
+            <lookat origin="0.0, 0.0, 4.0" target="0.0, 0.0, 0.0" up="0.0, 1.0, 0.0" />
         </transform>
         <film type="hdrfilm">
             <integer name="width" value="128" />
@@ -43,13 +43,15 @@
     </emitter>
     <shape type="rectangle" id="object_0">
         <transform name="to_world">
-            <matrix value="1.2 0.0 0.0 -1.2 0.0 2.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 1.0" />
+            <scale x="1.2" y="2.0" z="1.0" />
+            <translate x="-1.2" y="0.0" z="0.0" />
         </transform>
         <ref id="mat_paper" name="bsdf" />
     </shape>
     <shape type="rectangle" id="object_1">
         <transform name="to_world">
-            <matrix value="4.0 0.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 0.0 1.0 -2.0 0.0 0.0 0.0 1.0" />
+            <scale x="4.0" y="4.0" z="1.0" />
+            <translate x="0.0" y="0.0" z="-2.0" />
         </transform>
         <ref id="mat_paper" name="bsdf" />
     </shape>

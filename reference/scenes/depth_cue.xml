@@ -17,7 +17,7 @@
         <float name="fov" value="50.0" />
         <string name="fov_axis" value="x" />
         <transform name="to_world">
-            <matrix value="-1.0 0.0 0.0 0.0 0.0 0.9950371902099892 -0.09950371902099892 1.0 -0.0 -0.09950371902099892 -0.9950371902099892 6.0 0.0 0.0 0.0 1.0" />
+            <lookat origin="0.0, 1.0, 6.0" target="0.0, 0.0, -4.0" up="0.0, 1.0, 0.0" />
         </transform>
         <film type="hdrfilm">
             <integer name="width" value="128" />

@@ -11,7 +11,7 @@
         <float name="fov" value="35.0" />
         <string name="fov_axis" value="x" />
         <transform name="to_world">
-            <matrix value="-1.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 -1.0 5.0 0.0 0.0 0.0 1.0" />
+            <lookat origin="0.0, 0.0, 5.0" target="0.0, 0.0, 0.0" up="0.0, 1.0, 0.0" />
         </transform>
         <film type="hdrfilm">
             <integer name="width" value="128" />

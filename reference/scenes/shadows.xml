@@ -13,7 +13,7 @@
         <float name="fov" value="45.0" />
         <string name="fov_axis" value="x" />
         <transform name="to_world">
-            <matrix value="-1.0 0.0 0.0 0.0 0.0 0.9230769230769231 -0.38461538461538464 2.5 -0.0 -0.38461538461538464 -0.9230769230769231 6.0 0.0 0.0 0.0 1.0" />
+            <lookat origin="0.0, 2.5, 6.0" target="0.0, 0.0, 0.0" up="0.0, 1.0, 0.0" />
         </transform>
         <film type="hdrfilm">
             <integer name="width" value="128" />
@@ -62,7 +62,9 @@
     </shape>
     <shape type="rectangle" id="object_1">
         <transform name="to_world">
-            <matrix value="5.0 0.0 0.0 0.0 0.0 3.061616997868383e-16 5.0 -1.0 0.0 -5.0 3.061616997868383e-16 0.0 0.0 0.0 0.0 1.0" />
+            <scale x="5.0" y="5.0" z="5.0" />
+            <rotate x="1.0" y="0.0" z="0.0" angle="-90.0" />
+            <translate x="0.0" y="-1.0" z="0.0" />
         </transform>
         <ref id="mat_floor" name="bsdf" />
     </shape>

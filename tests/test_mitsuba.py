@@ -32,10 +32,10 @@ def max_rel_error(a, b):
 def test_native_equals_mitsuba(name, variant, spp):
     from phongref.mitsuba import render_mitsuba
 
-    scene = setups.load(name).with_render(width=64, height=48, spp=spp)
+    scene = setups.load(name).with_render(spp=spp)  # the setups' own 128×96 or 128×128
     native = render(scene)
     mitsuba = render_mitsuba(scene, variant=available(variant))
-    assert mitsuba.shape == native.shape == (48, 64, 3)
+    assert mitsuba.shape == native.shape == (scene.render.height, scene.render.width, 3)
     err = max_rel_error(native, mitsuba)
     assert err <= 1e-5, f"{name} {variant} spp={spp}: max |native - mitsuba| = {err:.3e} of the maximum"
 

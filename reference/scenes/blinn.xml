@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="utf-8"?>
 <scene version="3.0.0">
-    <!-- phongref setup 'blinn': Blinn's variant, ks·(N·H)^n with H = (L + V)/|L + V| (Foley §16.2.5): n = 4·27 mimics phong's highlight. -->
+    <!-- phongref setup 'blinn': Blinn's variant, ks·(N·H)^n with H = (L + V)/|L + V| (Foley §16.2.5): n = 80 ≈ 3·27 gives a highlight close to phong's (4·n matches at small angles). -->
     <integrator type="classic">
         <rgb name="Ia" value="1.0, 1.0, 1.0" />
         <rgb name="background" value="0.0, 0.0, 0.0" />
@@ -32,7 +32,7 @@
         <float name="ka" value="0.1" />
         <float name="kd" value="0.45" />
         <float name="ks" value="0.5" />
-        <float name="n" value="108.0" />
+        <float name="n" value="80.0" />
         <rgb name="Od" value="0.8, 0.1, 0.1" />
         <rgb name="Os" value="1.0, 1.0, 1.0" />
         <string name="lobe" value="blinn" />

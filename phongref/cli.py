@@ -201,7 +201,15 @@ def cmd_gallery(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="phongref", description=__doc__.splitlines()[0])
+    from phongref import __version__
+
+    parser = _Parser(
+        prog="phongref",
+        description="Reference renders of the classic illumination and shading models: "
+                    "a native numpy renderer next to Mitsuba 3, compared.",
+        epilog="Exit codes: 0 success, 1 a comparison failed, 2 a usage or input error. "
+               "Scene format: docs/scene-format.md.")
+    parser.add_argument("--version", action="version", version=f"phongref {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("list", help="list the built-in setups")

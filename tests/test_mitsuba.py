@@ -51,9 +51,12 @@ def test_xml_export_renders_like_the_dict(tmp_path):
         scene = setups.load(name).with_render(width=40, height=30, spp=4)
         path = tmp_path / f"{name}.xml"
         write_xml(path, translate(scene))
-        set_variant(None)
+        variant = set_variant(None)
         loaded = np.array(mi.render(mi.load_file(str(path)), spp=4, seed=0))
-        np.testing.assert_array_equal(loaded, render_mitsuba(scene))
+        if variant == mv.FAST_VARIANT:  # bit for bit
+            np.testing.assert_array_equal(loaded, render_mitsuba(scene))
+        else:  # scalar_rgb's XML loader rounds a rectangle's transform 1 ulp apart
+            np.testing.assert_allclose(loaded, render_mitsuba(scene), rtol=1e-6, atol=1e-7)
 
 
 def test_stored_references_are_up_to_date():
@@ -115,6 +118,20 @@ def test_broken_llvm_falls_back_to_scalar(tmp_path):
     assert "CHOSEN scalar_rgb 1 True" in proc.stdout
     warning = [ln for ln in proc.stdout.splitlines() if ln.startswith("WARNING")]
     assert len(warning) == 1 and "libLLVM >= 19" in warning[0]
+    assert "jit_find_library" not in proc.stderr  # drjit's own complaint is not repeated
+
+
+def test_cli_fallback_says_it_once(tmp_path):
+    bogus = tmp_path / "libLLVM.so"
+    bogus.write_text("not a library\n")
+    env = dict(os.environ, DRJIT_LIBLLVM_PATH=str(bogus), XDG_CACHE_HOME=str(tmp_path / "cache"))
+    env.pop(mv.ENV_VARIANT, None)
+    proc = subprocess.run([sys.executable, "-m", "phongref.cli", "render", "diffuse", "--renderer", "mitsuba",
+                           "--width", "16", "--height", "16", "-o", str(tmp_path / "d.exr")],
+                          capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("phongref: warning: Mitsuba: using scalar_rgb"), lines
 
 
 LLVM15 = "/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1"

@@ -5,13 +5,11 @@ intersections and emitter queries; nothing calls the native renderer. The
 models are written out again, in drjit, from the same equations (Foley et al.
 §16.1–16.2), so a slip in either implementation shows as a difference.
 
-Import this module only after a variant is set (:func:`register`).
+Mitsuba is imported only when :func:`register` is called, after a variant
+is set (see :func:`phongref.mitsuba.render.set_variant`).
 """
 
 from __future__ import annotations
-
-import drjit as dr
-import mitsuba as mi
 
 __all__ = ["register", "BSDF_NAME", "INTEGRATOR_NAME"]
 
@@ -19,12 +17,16 @@ BSDF_NAME = "classic_phong"
 INTEGRATOR_NAME = "classic"
 
 
-def _colour(props: mi.Properties, name: str, default: float) -> mi.Color3f:
+def _colour(props, name: str, default: float):
+    import mitsuba as mi
+
     return mi.Color3f(props.get(name, mi.ScalarColor3f(default)))
 
 
 def _define() -> tuple[type, type]:
     """Define the plugin classes against the current variant's base classes."""
+    import drjit as dr
+    import mitsuba as mi
 
     class ClassicPhongBSDF(mi.BSDF):
         """Foley's Phong (or Blinn) reflection, ``kd·Od·cos θ_o + ks·Os·(R·V)^n``.
@@ -193,6 +195,8 @@ _registered: set[str] = set()
 
 def register() -> None:
     """Register the plugins for the current variant (idempotent)."""
+    import mitsuba as mi
+
     variant = mi.variant()
     if variant in _registered:
         return

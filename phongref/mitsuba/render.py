@@ -2,22 +2,47 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
 
 from phongref.errors import RenderError
+from phongref.mitsuba.variant import FAST_VARIANT, choose_variant, in_probe, probe_variant
 from phongref.scene import Scene
 
 __all__ = ["set_variant", "render_mitsuba", "load_mitsuba_scene"]
 
 
+def _import_mitsuba():
+    """Import Mitsuba; where the LLVM probe failed, without drjit's own complaints.
+
+    drjit tries to load libLLVM when it is imported and prints why it could
+    not straight to the process's stderr. phongref has already said so in one
+    warning, so those lines are silenced for that one import.
+    """
+    if "drjit" in sys.modules or in_probe() or probe_variant(FAST_VARIANT) is None:
+        import mitsuba
+
+        return mitsuba
+    sys.stderr.flush()
+    saved, devnull = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import mitsuba
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+    return mitsuba
+
+
 def set_variant(variant: str | None = None) -> str:
     """Activate ``variant`` (default: :func:`choose_variant`) with phongref's plugins."""
-    import mitsuba as mi
-
     from phongref.mitsuba.plugins import register
-    from phongref.mitsuba.variant import choose_variant
 
     name = variant or choose_variant().name
+    mi = _import_mitsuba()
     if name not in mi.variants():
         raise RenderError(f"Mitsuba variant {name!r} is not available "
                           f"(available: {', '.join(mi.variants())})")
@@ -32,12 +57,10 @@ def set_variant(variant: str | None = None) -> str:
 
 def load_mitsuba_scene(scene: Scene, variant: str | None = None):
     """The ``mi.Scene`` of ``scene`` in ``variant``."""
-    import mitsuba as mi
-
     from phongref.mitsuba.translate import to_mitsuba_dict, translate
 
     set_variant(variant)
-    return mi.load_dict(to_mitsuba_dict(translate(scene)))
+    return _import_mitsuba().load_dict(to_mitsuba_dict(translate(scene)))
 
 
 def render_mitsuba(scene: Scene, variant: str | None = None, seed: int = 0) -> np.ndarray:
@@ -46,8 +69,6 @@ def render_mitsuba(scene: Scene, variant: str | None = None, seed: int = 0) -> n
     The variant defaults to the one :func:`~phongref.mitsuba.variant.choose_variant`
     picks (llvm_ad_rgb where it works, else scalar_rgb).
     """
-    import mitsuba as mi
-
     ms = load_mitsuba_scene(scene, variant)
-    image = mi.render(ms, seed=seed, spp=scene.render.spp)
+    image = _import_mitsuba().render(ms, seed=seed, spp=scene.render.spp)
     return np.array(image, dtype=np.float32)

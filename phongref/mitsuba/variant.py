@@ -33,6 +33,8 @@ FALLBACK_VARIANT = "scalar_rgb"
 ENV_VARIANT = "PHONGREF_MITSUBA_VARIANT"
 SUPPORTED = (FAST_VARIANT, FALLBACK_VARIANT)
 _PROBE_OK = "PHONGREF_PROBE_OK"
+#: Set in the probe's own process: it must never start a probe itself.
+_PROBE_CHILD = "PHONGREF_PROBE_CHILD"
 _PROBE_TIMEOUT_S = 180
 
 
@@ -106,7 +108,7 @@ def _run_probe(variant: str) -> str | None:
            f"from phongref.mitsuba.variant import _probe_main; _probe_main({variant!r})"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=_PROBE_TIMEOUT_S,
-                              env=os.environ.copy())
+                              env={**os.environ, _PROBE_CHILD: "1"})
     except subprocess.TimeoutExpired:
         return f"the {variant} probe did not finish within {_PROBE_TIMEOUT_S} s"
     if proc.returncode == 0 and _PROBE_OK in proc.stdout:
@@ -125,9 +127,16 @@ def _run_probe(variant: str) -> str | None:
     return f"the {variant} probe failed (exit {proc.returncode}): {detail}"
 
 
+def in_probe() -> bool:
+    """Whether this process is a variant probe."""
+    return os.environ.get(_PROBE_CHILD) == "1"
+
+
 @cache
 def probe_variant(variant: str = FAST_VARIANT, use_disk_cache: bool = True) -> str | None:
     """Whether ``variant`` renders here: None if it does, else the reason it does not."""
+    if in_probe():
+        raise RuntimeError("a variant probe must not start another probe")
     key = _cache_key(variant)
     if use_disk_cache:
         cached = _read_cache().get(key)
@@ -165,7 +174,7 @@ def choose_variant() -> VariantChoice:
     if refused is None:
         return VariantChoice(FAST_VARIANT)
     warnings.warn(
-        f"Mitsuba: using {FALLBACK_VARIANT} (slow) because {refused}. For the fast "
+        f"Mitsuba: using {FALLBACK_VARIANT} (slow) because {refused.rstrip('.')}. For the fast "
         f"{FAST_VARIANT} variant install libLLVM >= 19 (Debian: apt-get install libllvm19) "
         f"or point DRJIT_LIBLLVM_PATH at it.",
         MitsubaFallbackWarning, stacklevel=2)

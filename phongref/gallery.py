@@ -18,12 +18,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from phongref.compare import Comparison, compare_images  # noqa: E402
 from phongref.errors import PhongrefError  # noqa: E402
-from phongref.image import to_display  # noqa: E402
+from phongref.image import atomic_path, to_display  # noqa: E402
 from phongref.publish import display_png  # noqa: E402
 from phongref.scene import Scene, parse_scene  # noqa: E402
 
 __all__ = ["FIGURES", "SETUP_NOTE", "Sphere", "Figure", "figure_spheres", "render_figure",
-           "composite_png"]
+           "composite_png", "write_figure_files", "gallery_count", "resolve_keys", "build_gallery"]
 
 FIGURES = ("kd", "ka", "specular")
 
@@ -136,8 +136,6 @@ def composite_png(path: Path, figure: Figure, which: str, encoding: str) -> None
         ax.set_title(s.label, y=-0.16, color="white", fontsize=9)
     fig.suptitle(f"{figure.title}\n({which})", color="white", fontsize=8)
     fig.tight_layout()
-    from phongref.image import atomic_path
-
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100, facecolor="black")
     plt.close(fig)
@@ -184,5 +182,3 @@ def build_gallery(out: Path, keys: list[str], encoding: str, size: int, spp: int
     return [write_figure_files(out, render_figure(k, size, spp, variant, advance), encoding)
             for k in keys]
 
-
-__all__ += ["write_figure_files", "gallery_count", "resolve_keys", "build_gallery"]

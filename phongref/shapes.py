@@ -79,13 +79,6 @@ class Hits:
         """Where a ray hit something."""
         return self.material >= 0
 
-    def take(self, idx: np.ndarray) -> Hits:
-        """The hits at indices ``idx``."""
-        return Hits(t=vec_take(self.t, idx), p=vec_take(self.p, idx), n=vec_take(self.n, idx),
-                    v=vec_take(self.v, idx), material=vec_take(self.material, idx),
-                    obj=vec_take(self.obj, idx),
-                    uv=None if self.uv is None else np.take(self.uv, idx, axis=0))
-
 
 def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: float,
                      t_min: float = 0.0) -> np.ndarray:
@@ -150,11 +143,11 @@ class Geometry:
             else:  # pragma: no cover - the parser rejects other types
                 raise TypeError(f"unsupported object {obj!r}")
 
-    def _intersect(self, i: int, o: np.ndarray, d: np.ndarray, t_min: float = 0.0):
+    def _intersect(self, i: int, o: np.ndarray, d: np.ndarray):
         if isinstance(self.objects[i], Sphere):
             center, radius = self._prep[i]
-            return intersect_sphere(o, d, center, radius, t_min), None
-        t, x, y = intersect_rectangle(o, d, self._prep[i][0], t_min)
+            return intersect_sphere(o, d, center, radius), None
+        t, x, y = intersect_rectangle(o, d, self._prep[i][0])
         return t, (x, y)
 
     def nearest(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:

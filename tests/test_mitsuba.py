@@ -201,6 +201,21 @@ def builtin_sensor(scene):
     }
 
 
+def render_builtin(scene, plugins_of, **extra):
+    """Render a scene of spheres with Mitsuba's built-in `direct` integrator only.
+
+    ``plugins_of(sphere)`` gives each sphere's bsdf / emitter; ``extra`` adds
+    top-level objects (an emitter).
+    """
+    import mitsuba as mi
+
+    shapes = {f"s{i}": {"type": "sphere", "center": list(o.center), "radius": o.radius, **plugins_of(o)}
+              for i, o in enumerate(scene.objects)}
+    ms = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "sensor": builtin_sensor(scene),
+                       **extra, **shapes})
+    return np.array(mi.render(ms, spp=scene.render.spp, seed=0))
+
+
 def single_light_scene(light):
     # Mitsuba's direct integrator always casts shadow rays: so does this scene.
     return parse_scene({
@@ -217,7 +232,6 @@ def single_light_scene(light):
 @pytest.mark.parametrize("kind", ["point", "directional"])
 def test_builtin_diffuse_and_direct(variant, kind):
     """Built-in diffuse (ρ/π·cos) under a light of π·Ip equals native Ip·kd·Od·(N·L)."""
-    import mitsuba as mi
 
     from phongref.mitsuba import set_variant
 
@@ -234,12 +248,8 @@ def test_builtin_diffuse_and_direct(variant, kind):
     scene = single_light_scene(light)
     mat = scene.materials["m"]
     reflectance = {"type": "rgb", "value": list(mat.kd * np.array(mat.Od))}
-    shapes = {f"s{i}": {"type": "sphere", "center": list(o.center), "radius": o.radius,
-                        "bsdf": {"type": "diffuse", "reflectance": reflectance}}
-              for i, o in enumerate(scene.objects)}
-    ms = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "sensor": builtin_sensor(scene),
-                       "light": emitter, **shapes})
-    mitsuba = np.array(mi.render(ms, spp=scene.render.spp, seed=0))
+    mitsuba = render_builtin(scene, lambda o: {"bsdf": {"type": "diffuse", "reflectance": reflectance}},
+                             light=emitter)
     native = render(scene)
     assert native.max() > 0.1
     assert max_rel_error(native, mitsuba) <= 1e-5
@@ -248,21 +258,15 @@ def test_builtin_diffuse_and_direct(variant, kind):
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_builtin_area_emission(variant):
     """Emission ki through Mitsuba's own area emitters equals the native emissive setup."""
-    import mitsuba as mi
 
     from phongref.mitsuba import set_variant
 
     set_variant(available(variant))
     scene = setups.load("emissive").with_render(width=64, height=48, spp=4)
-    shapes = {}
-    for i, o in enumerate(scene.objects):
-        ki = scene.materials[o.material].ki
-        shapes[f"s{i}"] = {"type": "sphere", "center": list(o.center), "radius": o.radius,
-                           "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}},
-                           "emitter": {"type": "area", "radiance": {"type": "rgb", "value": list(ki)}}}
-    ms = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "sensor": builtin_sensor(scene),
-                       **shapes})
-    mitsuba = np.array(mi.render(ms, spp=scene.render.spp, seed=0))
+    black = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
+    mitsuba = render_builtin(scene, lambda o: {
+        "bsdf": black,
+        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": list(scene.materials[o.material].ki)}}})
     native = render(scene)
     assert native.max() > 0.5
     assert max_rel_error(native, mitsuba) <= 1e-5

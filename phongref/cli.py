@@ -7,24 +7,77 @@ Exit codes: 0 success, 1 a comparison failed, 2 a usage or input error
 from __future__ import annotations
 
 import argparse
+import importlib
+import os
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
-import numpy as np
+from phongref.errors import PhongrefError, SceneError
+from phongref.text import printable
 
-from phongref import setups
-from phongref.errors import PhongrefError
-from phongref.image import ENCODINGS, write_exr, write_image, write_png
-from phongref.progress import progress_bar
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+#: Display encodings of PNG output (as :data:`phongref.image.ENCODINGS`, which
+#: would import colour-science just to build the parser).
+ENCODINGS = ("srgb", "linear")
+
+
+class _Lazy:
+    """A module imported on first use.
+
+    The console script imports this module before :func:`main` can catch
+    anything: importing numpy, rich or colour-science here would make a
+    Ctrl-C during start-up a traceback, and every command slower to start.
+    """
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def __getattr__(self, attr: str) -> Any:
+        return getattr(importlib.import_module(self._name), attr)
+
+
+def _lazy_function(module: str, name: str) -> Callable[..., Any]:
+    def call(*args: Any, **kwargs: Any) -> Any:
+        return getattr(importlib.import_module(module), name)(*args, **kwargs)
+
+    call.__name__ = call.__qualname__ = name
+    return call
+
+
+np = _Lazy("numpy")
+setups = _Lazy("phongref.setups")
+write_exr = _lazy_function("phongref.image", "write_exr")
+write_image = _lazy_function("phongref.image", "write_image")
+write_png = _lazy_function("phongref.image", "write_png")
+progress_bar = _lazy_function("phongref.progress", "progress_bar")
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {printable(message)}\n")
+
+
+#: The flag that sets each render setting.
+_FLAGS = {"width": "--width", "height": "--height", "spp": "--spp"}
+
+
+def _with_flags(scene, flags: dict[str, str] | None = None, **overrides: int | None):
+    """``scene.with_render(**overrides)``, a bad value blamed on the flag that gave it.
+
+    ``flags`` maps a render setting to its flag where it is not ``--<name>``
+    (``phongref gallery --size`` sets width and height).
+    """
+    try:
+        return scene.with_render(**overrides)
+    except SceneError as exc:
+        key = exc.key.removeprefix("render.")
+        if overrides.get(key) is None:
+            raise
+        raise PhongrefError(f"{(flags or _FLAGS).get(key, _FLAGS.get(key, key))}: {exc.problem}") from None
 
 
 def _render_scene(scene, renderer: str):
@@ -40,12 +93,16 @@ def _render_scene(scene, renderer: str):
 def cmd_list(args: argparse.Namespace) -> int:
     width = max(map(len, setups.names()))
     for name in setups.names():
-        print(f"{name:<{width}}  {setups.load(name).description}")
+        print(f"{name:<{width}}  {printable(setups.load(name).description)}")
     return EXIT_OK
 
 
 def cmd_render(args: argparse.Namespace) -> int:
     overrides = dict(width=args.width, height=args.height, spp=args.spp)
+    if args.encoding is not None and not args.all and Path(args.output).suffix.lower() == ".exr":
+        raise PhongrefError(f"--encoding: applies to PNG output only; {args.output} is an EXR "
+                            "(linear float32, never encoded)")
+    encoding = args.encoding or "srgb"
     if args.all:
         if args.scene:
             raise PhongrefError("give either a setup/scene or --all, not both")
@@ -55,19 +112,19 @@ def cmd_render(args: argparse.Namespace) -> int:
         names = setups.names()
         with progress_bar("rendering", len(names)) as advance:
             for name in names:
-                scene = setups.load(name).with_render(**overrides)
+                scene = _with_flags(setups.load(name), **overrides)
                 image = _render_scene(scene, args.renderer)
                 write_exr(out / f"{name}.exr", image)
-                write_png(out / f"{name}.png", image, args.encoding)
+                write_png(out / f"{name}.png", image, encoding)
                 advance(name)
-        print(f"wrote {2 * len(names)} images to {out}/")
+        print(f"wrote {2 * len(names)} images to {printable(out)}/")
         return EXIT_OK
     if not args.scene:
         raise PhongrefError("name a setup or a scene file, or use --all (see 'phongref list')")
     if Path(args.output).suffix.lower() not in (".png", ".exr"):  # fail before rendering
         raise PhongrefError(f"{args.output}: unsupported image type; use .png or .exr")
     name, scene = setups.resolve(args.scene)
-    scene = scene.with_render(**overrides)
+    scene = _with_flags(scene, **overrides)
     if args.renderer == "native":
         from phongref.native import render
 
@@ -81,15 +138,15 @@ def cmd_render(args: argparse.Namespace) -> int:
             image = render(scene, progress=rows_done)
     else:
         image = _render_scene(scene, args.renderer)
-    write_image(args.output, image, args.encoding)
-    print(f"wrote {args.output}")
+    write_image(args.output, image, encoding)
+    print(f"wrote {printable(args.output)}")
     return EXIT_OK
 
 
 def cmd_doctor(args: argparse.Namespace) -> int:
     from phongref.mitsuba.doctor import report
 
-    print(report())
+    print("\n".join(printable(line) for line in report().splitlines()))
     return EXIT_OK
 
 
@@ -120,10 +177,10 @@ def cmd_references(args: argparse.Namespace) -> int:
                 parts.append(f"image {st.image}" + (f" (max rel. error {st.image_error:.2e})"
                                                    if np.isfinite(st.image_error) else ""))
             state = ("rewrote: " if args.update else "OUT OF DATE: ") + ", ".join(parts)
-        print(f"{st.name:<28} {state}")
+        print(f"{printable(st.name):<28} {state}")
     root = references.reference_dir()
     if args.update:
-        print(f"{stale} of {len(statuses)} references rewritten under {root}/")
+        print(f"{stale} of {len(statuses)} references rewritten under {printable(root)}/")
         return EXIT_OK
     if stale:
         print(f"{stale} of {len(statuses)} references out of date; run 'phongref references --update'")
@@ -134,8 +191,23 @@ def cmd_references(args: argparse.Namespace) -> int:
 def _fmt_row(c) -> str:
     m = c.metrics
     verdict = "PASS" if c.passed else "FAIL"
-    return (f"{c.name:<28} {m.ssim:>8.6f} {m.psnr:>8.1f} {m.max_rel:>10.2e} {m.delta_e_mean:>9.2e} "
-            f"{m.flip_mean:>9.2e}  {verdict}")
+    flips = "-" if c.flips is None else str(c.flips.count)
+    return (f"{printable(c.name):<28} {m.ssim:>8.6f} {m.psnr:>8.1f} {m.max_rel:>10.2e} "
+            f"{m.delta_e_mean:>9.2e} {m.flip_mean:>9.2e} {flips:>6}  {verdict}")
+
+
+def _against(item: str, against: str | None, resized: bool) -> str:
+    """What a compared item is measured against: the flag, or the stored reference where one fits."""
+    if against == "reference":
+        if not setups.is_setup(item):
+            raise PhongrefError(f"{item}: a scene file has no stored reference; use --against mitsuba")
+        if resized:
+            raise PhongrefError("--width/--height/--spp: the stored references are at each setup's own "
+                                "size; use --against mitsuba to compare at another size")
+        return "reference"
+    if against == "mitsuba" or resized or not setups.is_setup(item):
+        return "mitsuba"
+    return "reference"
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -143,30 +215,38 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from phongref.compare import compare_setup
 
-    names = _check_names(args.names)
+    overrides = dict(width=args.width, height=args.height, spp=args.spp)
+    resized = any(v is not None for v in overrides.values())
+    items = args.names or setups.names()
+    plan = []
+    for item, (name, scene) in zip(items, setups.resolve_all(items), strict=True):
+        plan.append((name, _with_flags(scene, **overrides), _against(item, args.against, resized)))
     results = []
-    with progress_bar(f"comparing with {args.against}", len(names)) as advance:
-        for name in names:
-            results.append(compare_setup(name, against=args.against))
+    with progress_bar("comparing", len(plan)) as advance:
+        for name, scene, against in plan:
+            results.append(compare_setup(name, against=against, scene=scene))
             advance(name)
     variant = None
-    if args.against == "mitsuba":
+    if any(against == "mitsuba" for _, _, against in plan):
         from phongref.mitsuba.variant import choose_variant
 
         variant = choose_variant().name
     passed = all(c.passed for c in results)
     if args.json:
-        payload = {"against": args.against, "mitsuba_variant": variant, "passed": passed,
-                   "results": [c.as_dict() for c in results]}
+        kinds = sorted({c.against for c in results})
+        payload = {"against": kinds[0] if len(kinds) == 1 else "mixed", "mitsuba_variant": variant,
+                   "passed": passed, "results": [c.as_dict() for c in results]}
         print(json.dumps(_json_safe(payload), indent=2))
     else:
-        print(f"{'setup':<28} {'SSIM':>8} {'PSNR dB':>8} {'max err':>10} {'ΔE2000':>9} {'FLIP':>9}  verdict")
+        print(f"{'setup':<28} {'SSIM':>8} {'PSNR dB':>8} {'max err':>10} {'ΔE2000':>9} {'FLIP':>9} "
+              f"{'flips':>6}  verdict")
         for c in results:
             print(_fmt_row(c))
             for check in c.failures:
                 print(f"    {check.describe()}")
         n_fail = sum(not c.passed for c in results)
-        print(f"{len(results) - n_fail} passed, {n_fail} failed (against {args.against}"
+        kinds = sorted({c.against for c in results})
+        print(f"{len(results) - n_fail} passed, {n_fail} failed (against {' and '.join(kinds)}"
               + (f", Mitsuba {variant}" if variant else "") + ")")
     return EXIT_OK if passed else EXIT_FAIL
 
@@ -185,20 +265,47 @@ def _json_safe(value):
 def cmd_report(args: argparse.Namespace) -> int:
     from phongref.report import build_report
 
-    names = _check_names(args.names)
-    page, passed = build_report(args.output, names, galleries=not args.no_gallery)
-    print(f"wrote {page}" + ("" if passed else " (some comparisons FAIL: see the report)"))
+    page, passed = build_report(args.output, args.names, galleries=not args.no_gallery)
+    print(f"wrote {printable(page)}" + ("" if passed else " (some comparisons FAIL: see the report)"))
     return EXIT_OK if passed else EXIT_FAIL
 
 
 def cmd_gallery(args: argparse.Namespace) -> int:
     from phongref.report import write_gallery
+    from phongref.scene import Scene
 
     if args.size < 8:
         raise PhongrefError(f"--size must be at least 8 pixels, got {args.size}")
+    # Checked here, so that a bad value is blamed on its flag, not on a sphere's scene.
+    _with_flags(Scene(), {"width": "--size", "height": "--size"}, width=args.size, height=args.size,
+                spp=args.spp)
     page, passed = write_gallery(args.which, args.output, args.encoding, args.size, args.spp)
-    print(f"wrote {page}" + ("" if passed else " (some spheres FAIL: see the page)"))
+    print(f"wrote {printable(page)}" + ("" if passed else " (some spheres FAIL: see the page)"))
     return EXIT_OK if passed else EXIT_FAIL
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """``phongref check IMAGE --against SETUP``: exit 0 when the image matches, 1 when not."""
+    import json
+
+    from phongref.check import check_image, format_text, write_report
+
+    result = check_image(args.image, args.against)
+    page = write_report(result, args.report) if args.report else None
+    if args.json:
+        payload = result.as_dict() | {"report": str(page) if page else None}
+        print(json.dumps(_json_safe(payload), indent=2))
+    else:
+        print(format_text(result))
+        if page:
+            print(f"wrote {page}")
+    return EXIT_OK if result.passed else EXIT_FAIL
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    """Print a built-in setup's TOML file as it stands (to render it elsewhere)."""
+    print(setups.path(args.name).read_text(encoding="utf-8"), end="")
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -223,21 +330,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int)
     p.add_argument("--height", type=int)
     p.add_argument("--spp", type=int, help="samples per pixel, a perfect square")
-    p.add_argument("--encoding", choices=ENCODINGS, default="srgb",
-                   help="PNG encoding: sRGB (default) or the clamped linear values")
+    p.add_argument("--encoding", choices=ENCODINGS, default=None,
+                   help="PNG encoding: sRGB (default) or the clamped linear values (PNG only)")
     p.add_argument("--renderer", choices=("native", "mitsuba"), default="native")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("compare", help="compare native renders with Mitsuba (exit 1 on a failure)")
-    p.add_argument("names", nargs="*", help="setups (default: all)")
-    p.add_argument("--against", choices=("reference", "mitsuba"), default="reference",
-                   help="the stored reference images (default) or a fresh Mitsuba render")
+    p.add_argument("names", nargs="*", help="setups and scene files (default: every setup)")
+    p.add_argument("--against", choices=("reference", "mitsuba"), default=None,
+                   help="the stored reference images, or a fresh Mitsuba render compared sample by "
+                        "sample with labels (default: the reference for a setup at its own size, "
+                        "else Mitsuba)")
+    p.add_argument("--width", type=int)
+    p.add_argument("--height", type=int)
+    p.add_argument("--spp", type=int, help="samples per pixel, a perfect square")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("report", help="the main job: both renderers, every setup, an HTML report")
     p.add_argument("-o", "--output", default="reports", help="report folder (default: reports/)")
-    p.add_argument("names", nargs="*", help="setups (default: all)")
+    p.add_argument("names", nargs="*", help="setups and scene files (default: every setup)")
     p.add_argument("--no-gallery", action="store_true", help="skip the sphere galleries")
     p.set_defaults(func=cmd_report)
 
@@ -257,31 +369,73 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("names", nargs="*", help="setups (default: all)")
     p.add_argument("--update", action="store_true", help="rewrite references that are new or differ")
     p.set_defaults(func=cmd_references)
+
+    p = sub.add_parser("check", help="check another renderer's image against a setup "
+                                     "(exit 1 when it does not match)")
+    p.add_argument("image", help="the image to check: .exr (linear) or .png (sRGB, 8 or 16 bits)")
+    p.add_argument("--against", required=True, metavar="SETUP_OR_FILE",
+                   help="built-in setup name or path to a TOML scene")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--report", metavar="DIR", help="also write an HTML page to DIR/index.html")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("show", help="print a built-in setup's TOML (e.g. to render it in another renderer)")
+    p.add_argument("name", help="built-in setup name (see 'phongref list')")
+    p.set_defaults(func=cmd_show)
     return parser
 
 
 def _format_warning(message, category, filename, lineno, line=None) -> str:
-    return f"phongref: warning: {message}\n"  # one plain line, not a source location
+    return f"phongref: warning: {printable(message)}\n"  # one plain line, not a source location
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    warnings.formatwarning = _format_warning
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _error(message: object) -> int:
+    print(f"phongref: error: {printable(message)}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    """Parse and run one command; user errors become one line and exit 2."""
+    args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
     except PhongrefError as exc:
-        print(f"phongref: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return _error(exc)
+    except BrokenPipeError:
+        raise  # an OSError, but not an error: main() ends quietly
     except OSError as exc:  # e.g. an output folder that cannot be written
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"phongref: error: {where}{exc.strerror or exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return _error(f"{where}{exc.strerror or exc}")
+    except MemoryError:
+        return _error("out of memory (try a smaller --width/--height or --spp)")
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's last flush cannot fail."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout has no file descriptor (tests)
+        pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The ``phongref`` command: exit 0, 1 (a comparison failed), 2 (usage) or 130 (Ctrl-C).
+
+    Ctrl-C at any point, imports included, ends with one line; a closed
+    stdout pipe (``phongref list | head -1``) ends quietly with exit 0.
+    """
+    try:
+        warnings.formatwarning = _format_warning
+        try:
+            return _run(argv)
+        finally:
+            sys.stdout.flush()  # a closed pipe shows here, where it is caught, not at exit
     except KeyboardInterrupt:
         print("phongref: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # e.g. `phongref compare --json | head`
-        sys.stderr.close()
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. `phongref list | head -1`
+        _silence_stdout()
         return EXIT_OK
 
 

@@ -1,27 +1,91 @@
-"""Native renders against Mitsuba: one comparison per setup, with its verdict."""
+"""Native renders against Mitsuba: one comparison per setup, with its verdict.
+
+Against a fresh Mitsuba render the comparison is *label-aware*: both
+renderers keep every sample with the discrete facts that decide it (the
+object hit, the lights seen; :mod:`phongref.film`), and a sample whose facts
+differ — an *edge flip*, within float32 rounding of a silhouette or a shadow
+boundary — is judged apart from the samples that agree (docs/design.md,
+"Label-aware comparison").
+"""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from phongref import setups
+from phongref.errors import PhongrefError
+from phongref.film import SampleImage, box_filter, label_boundary
 from phongref.metrics import Maps, Metrics, compute_metrics
 from phongref.scene import Scene
 from phongref.thresholds import IDIFF_FAIL, Check, evaluate, thresholds_for
 
-__all__ = ["AGAINST", "Comparison", "compare_images", "compare_setup"]
+__all__ = ["AGAINST", "Comparison", "EdgeFlips", "compare_images", "compare_samples", "compare_setup",
+           "edge_flips"]
 
 #: What a native render can be compared with: the stored Mitsuba reference
 #: image (reference/images) or a fresh Mitsuba render.
 AGAINST = ("reference", "mitsuba")
 
 
+@dataclass(frozen=True)
+class EdgeFlips:
+    """Samples whose labels differ between the two renderers (label-aware comparison).
+
+    Attributes
+    ----------
+    samples
+        How many samples were compared.
+    count
+        Samples whose labels (object hit, lights seen) differ: edge flips.
+    off_edge
+        Those of them that are not on a label boundary of the native render.
+    edge_samples
+        Samples whose labels agree but lie on a label boundary (a silhouette
+        or a shadow edge), where the value is ill-conditioned.
+    edge_max_rel
+        Largest difference of those edge samples, over the reference's
+        largest sample value.
+    where
+        ``(row, col)`` of the pixels that hold a flip, at most
+        :data:`MAX_LISTED` of them.
+    mask
+        ``(H, W)`` bool: pixels that hold at least one flip.
+    """
+
+    samples: int
+    count: int
+    off_edge: int
+    edge_samples: int
+    edge_max_rel: float
+    where: tuple[tuple[int, int], ...]
+    mask: np.ndarray
+
+    def values(self) -> dict[str, float]:
+        """The measured values the label checks read."""
+        return {"edge_flips": self.count, "flips_off_edge": self.off_edge,
+                "edge_max_rel": self.edge_max_rel}
+
+    def as_dict(self) -> dict:
+        return {"samples": self.samples, "count": self.count, "off_edge": self.off_edge,
+                "edge_samples": self.edge_samples, "edge_max_rel": self.edge_max_rel,
+                "pixels": int(self.mask.sum()), "where": [list(p) for p in self.where]}
+
+
+#: How many flip locations a comparison lists (the mask holds them all).
+MAX_LISTED = 100
+
+
 @dataclass
 class Comparison:
-    """One native render next to its Mitsuba counterpart, measured and judged."""
+    """One native render next to its Mitsuba counterpart, measured and judged.
+
+    ``flips`` is None for a comparison of pixels only (the stored reference
+    images keep no labels).
+    """
 
     name: str
     against: str
@@ -31,6 +95,7 @@ class Comparison:
     maps: Maps
     checks: list[Check]
     seconds: dict[str, float] = field(default_factory=dict)
+    flips: EdgeFlips | None = None
 
     @property
     def passed(self) -> bool:
@@ -43,12 +108,13 @@ class Comparison:
     def as_dict(self) -> dict:
         return {"name": self.name, "against": self.against, "passed": self.passed,
                 "metrics": self.metrics.as_dict(), "checks": [c.as_dict() for c in self.checks],
+                "edge_flips": self.flips.as_dict() if self.flips is not None else None,
                 "seconds": self.seconds}
 
 
 def compare_images(name: str, native: np.ndarray, other: np.ndarray, against: str,
                    seconds: dict[str, float] | None = None) -> Comparison:
-    """Measure ``native`` against ``other`` (the reference) and judge it by the threshold table."""
+    """Measure ``native`` against ``other`` (the reference) pixel by pixel and judge it."""
     thresholds = thresholds_for(name)
     hardfail = next(t.value for t in thresholds if t.metric == "max_abs")
     metrics, maps = compute_metrics(other, native, fail=IDIFF_FAIL, hardfail=hardfail)
@@ -56,27 +122,97 @@ def compare_images(name: str, native: np.ndarray, other: np.ndarray, against: st
                       seconds or {})
 
 
+def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, np.ndarray]:
+    """Sort the samples of ``native`` against ``reference`` by their labels.
+
+    Three kinds of sample: *interior* ones (labels agree, no neighbour with
+    other labels), *edge* ones (labels agree, on a label boundary of the
+    native render: a silhouette or shadow edge, where the value changes
+    arbitrarily fast with the hit point) and *edge flips* (labels differ).
+
+    Returns the flips and the native samples with every edge sample and
+    every flip taken from the reference: the pixel metrics then judge the
+    interior samples, at the float32-rounding thresholds, while edge samples
+    and flips have checks of their own.
+    """
+    if native.samples.shape != reference.samples.shape or native.labels.shape != reference.labels.shape:
+        raise PhongrefError(f"sample images differ in shape: native {native.samples.shape}, "
+                            f"reference {reference.samples.shape}")
+    flipped = (native.labels != reference.labels).any(axis=-1)
+    edge = label_boundary(native.labels)
+    on_edge = edge & ~flipped
+    diff = np.abs(native.samples.astype(np.float64) - reference.samples).max(axis=-1)
+    peak = float(reference.samples.max())
+    worst = float(diff[on_edge].max()) if on_edge.any() else 0.0
+    edge_max_rel = worst / peak if peak > 0 else (0.0 if worst == 0 else math.inf)
+    k = native.k
+    h, w = native.shape
+    mask = flipped.reshape(h, k, w, k).any(axis=(1, 3))
+    where = tuple((int(i), int(j)) for i, j in np.argwhere(mask)[:MAX_LISTED])
+    corrected = np.where((flipped | on_edge)[..., None], reference.samples, native.samples)
+    flips = EdgeFlips(samples=int(flipped.size), count=int(flipped.sum()),
+                      off_edge=int((flipped & ~edge).sum()), edge_samples=int(on_edge.sum()),
+                      edge_max_rel=edge_max_rel, where=where, mask=mask)
+    return flips, corrected
+
+
+def compare_samples(name: str, native: SampleImage, other: SampleImage, against: str = "mitsuba",
+                    seconds: dict[str, float] | None = None) -> Comparison:
+    """The label-aware comparison of two renders kept sample by sample.
+
+    Interior samples are judged by the pixel thresholds (on the native
+    image with every edge sample and flip replaced by the reference's),
+    edge samples by ``edge_max_rel``; samples whose labels differ (edge
+    flips) must lie on a label boundary of the native render and be rare
+    (:func:`~phongref.thresholds.edge_flip_threshold`). See
+    :func:`edge_flips`.
+    """
+    flips, corrected = edge_flips(native, other)
+    thresholds = thresholds_for(name, samples=flips.samples)
+    hardfail = next(t.value for t in thresholds if t.metric == "max_abs")
+    reference_image = other.image
+    metrics, _ = compute_metrics(reference_image, box_filter(corrected, native.k), fail=IDIFF_FAIL,
+                                 hardfail=hardfail)
+    # The maps show the images as they are, flips included.
+    native_image = native.image
+    _, maps = compute_metrics(reference_image, native_image, fail=IDIFF_FAIL, hardfail=hardfail)
+    checks = evaluate(metrics, thresholds, flips.values())
+    return Comparison(name, against, native_image, reference_image, metrics, maps, checks, seconds or {},
+                      flips)
+
+
 def compare_setup(name: str, against: str = "reference", scene: Scene | None = None,
                   variant: str | None = None) -> Comparison:
-    """Render a setup natively and compare it with its Mitsuba counterpart.
+    """Render a setup (or ``scene``) natively and compare it with its Mitsuba counterpart.
 
     With ``against="reference"`` the setup is rendered at its own resolution
-    and compared with ``reference/images/NAME.exr``; with ``"mitsuba"``
-    Mitsuba renders the same scene now.
+    and compared pixel by pixel with ``reference/images/NAME.exr``; with
+    ``"mitsuba"`` Mitsuba renders the same scene now, both renderers keep
+    every sample with its labels, and the comparison is label-aware
+    (:func:`compare_samples`).
     """
-    from phongref.native import render
-
     scene = scene or setups.load(name)
-    t0 = time.perf_counter()
-    native = render(scene)
-    t1 = time.perf_counter()
     if against == "reference":
-        from phongref.references import load_reference_image
+        from phongref.native import render
+        from phongref.references import image_path, load_reference_image
 
+        t0 = time.perf_counter()
+        native = render(scene)
+        t1 = time.perf_counter()
         other = load_reference_image(name)
-    else:
-        from phongref.mitsuba.render import render_mitsuba
+        if other.shape != native.shape:
+            raise PhongrefError(f"{image_path(name)}: the stored reference of {name!r} is "
+                                f"{other.shape[1]}x{other.shape[0]}, the render {native.shape[1]}x"
+                                f"{native.shape[0]}; compare other sizes with --against mitsuba")
+        return compare_images(name, native, other, against,
+                              {"native": t1 - t0, against: time.perf_counter() - t1})
+    from phongref.mitsuba.render import render_mitsuba_samples
+    from phongref.native import render_samples
 
-        other = render_mitsuba(scene, variant=variant)
+    t0 = time.perf_counter()
+    native_samples = render_samples(scene)
+    t1 = time.perf_counter()
+    other_samples = render_mitsuba_samples(scene, variant=variant)
     t2 = time.perf_counter()
-    return compare_images(name, native, other, against, {"native": t1 - t0, against: t2 - t1})
+    return compare_samples(name, native_samples, other_samples, against,
+                           {"native": t1 - t0, against: t2 - t1})

@@ -16,10 +16,9 @@ import matplotlib
 matplotlib.use("Agg")  # files only, never a window
 import matplotlib.pyplot as plt  # noqa: E402
 
-from phongref.compare import Comparison, compare_images  # noqa: E402
+from phongref.compare import Comparison, compare_setup  # noqa: E402
 from phongref.errors import PhongrefError  # noqa: E402
-from phongref.image import atomic_path, to_display  # noqa: E402
-from phongref.publish import display_png  # noqa: E402
+from phongref.image import atomic_path, to_display, write_png  # noqa: E402
 from phongref.scene import Scene, parse_scene  # noqa: E402
 
 __all__ = ["FIGURES", "SETUP_NOTE", "Sphere", "Figure", "figure_spheres", "render_figure",
@@ -105,15 +104,11 @@ def figure_spheres(key: str, size: int = 128, spp: int = 4) -> list[Sphere]:
 
 def render_figure(key: str, size: int = 128, spp: int = 4, variant: str | None = None,
                   advance: Callable[[str], None] | None = None) -> Figure:
-    """Render every sphere of a figure natively and with Mitsuba, and compare them."""
-    from phongref.mitsuba.render import render_mitsuba
-    from phongref.native import render
-
+    """Render every sphere of a figure natively and with Mitsuba, and compare them (label-aware)."""
     spheres = figure_spheres(key, size, spp)
     comparisons = []
     for s in spheres:
-        comparisons.append(compare_images(s.name, render(s.scene), render_mitsuba(s.scene, variant),
-                                          "mitsuba"))
+        comparisons.append(compare_setup(s.name, "mitsuba", s.scene, variant))
         if advance:
             advance(s.name)
     return Figure(key, TITLES[key], spheres, comparisons)
@@ -148,8 +143,8 @@ def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
     composite_png(out / f"{figure.key}-mitsuba.png", figure, "mitsuba", encoding)
     cells = []
     for s, c in zip(figure.spheres, figure.comparisons, strict=True):
-        display_png(out / f"{s.name}-native.png", c.native, encoding)
-        display_png(out / f"{s.name}-mitsuba.png", c.other, encoding)
+        write_png(out / f"{s.name}-native.png", c.native, encoding)
+        write_png(out / f"{s.name}-mitsuba.png", c.other, encoding)
         cells.append({"name": s.name, "label": s.label, "row": s.row, "col": s.col,
                       "passed": c.passed, "metrics": c.metrics, "checks": c.checks,
                       "native": f"{s.name}-native.png", "mitsuba": f"{s.name}-mitsuba.png"})

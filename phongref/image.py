@@ -2,7 +2,8 @@
 
 Files are written atomically (a temporary file beside the target, then
 ``os.replace``), so an interrupted run never leaves a half-written image
-over a good one.
+over a good one. They get the permissions of any new file (``0666`` less the
+umask), not the ``0600`` of a temporary file.
 """
 
 from __future__ import annotations
@@ -13,33 +14,62 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-import colour
 import numpy as np
 import OpenEXR
 from PIL import Image
 
 from phongref.errors import PhongrefError
+from phongref.memory import png_write_bytes, require_memory
 
 __all__ = ["to_display", "write_exr", "read_exr", "write_png", "write_image", "atomic_path",
-           "ENCODINGS"]
+           "current_umask", "ENCODINGS"]
 
 #: Display encodings: sRGB (the default), or the clamped linear values as
 #: Foley's figures show them.
 ENCODINGS = ("srgb", "linear")
 
 
+def current_umask() -> int:
+    """The process's umask, read without changing it where Linux allows.
+
+    ``os.umask`` can only be read by setting it, which races with other
+    threads creating files; ``/proc/self/status`` says it directly.
+    """
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; move it into place on success."""
+    """Yield a temporary path beside ``path``; move it into place on success.
+
+    Errors name ``path``, never the temporary file: that is what the user
+    asked for.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
+    tmp: Path | None = None
     try:
-        yield Path(tmp)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+        tmp = Path(name)
+        # mkstemp makes 0600 files; a written image is a normal file.
+        os.fchmod(fd, 0o666 & ~current_umask())
+        os.close(fd)
+        yield tmp
         os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+    except BaseException as exc:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError) and (exc.filename is None or tmp is None
+                                         or str(exc.filename) == str(tmp)):
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
         raise
 
 
@@ -54,6 +84,8 @@ def to_display(image: np.ndarray, encoding: str = "srgb") -> np.ndarray:
     clamped = np.clip(np.asarray(image, dtype=np.float64), 0.0, 1.0)
     if encoding == "linear":
         return clamped
+    import colour  # slow to import (a second): only where an sRGB image is written
+
     return np.clip(colour.cctf_encoding(clamped, function="sRGB"), 0.0, 1.0)
 
 
@@ -87,9 +119,21 @@ def read_exr(path: str | Path) -> np.ndarray:
     return np.asarray(data, dtype=np.float32)
 
 
+#: Pixels encoded at a time by :func:`write_png`: to_display works in float64
+#: with colour-science's temporaries (~150 bytes per pixel), so whole large
+#: images would need many times the image's own memory.
+PNG_BAND_PIXELS = 1 << 20
+
+
 def write_png(path: str | Path, image: np.ndarray, encoding: str = "srgb") -> None:
     """Write a display PNG: clamped and encoded (see :func:`to_display`)."""
-    pixels = to_uint8(to_display(image, encoding))
+    image = np.asarray(image)
+    height, width = image.shape[:2]
+    require_memory(png_write_bytes(width, height), f"writing the {width}×{height} PNG {path}")
+    pixels = np.empty(image.shape, dtype=np.uint8)
+    rows = max(1, PNG_BAND_PIXELS // max(width, 1))
+    for i in range(0, height, rows):  # element-wise: bands give the same bytes as the whole
+        pixels[i:i + rows] = to_uint8(to_display(image[i:i + rows], encoding))
     with atomic_path(path) as tmp:
         Image.fromarray(pixels, mode="RGB").save(tmp, format="PNG")
 

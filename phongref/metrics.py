@@ -1,6 +1,6 @@
 """Image comparison metrics between a reference and a test render.
 
-Which image each metric sees (DESIGN.md, "Comparison conventions"):
+Which image each metric sees (docs/design.md, "Comparison conventions"):
 
 - absolute errors, PSNR and idiff's fail counts: the **linear** values;
 - SSIM, ΔE2000 and LDR-FLIP: the **display** image (clamped to [0, 1], and
@@ -156,12 +156,11 @@ class Metrics:
 
 @dataclass
 class Maps:
-    """Per-pixel maps of a comparison, for the report."""
+    """Per-pixel maps of a comparison, the ones the report shows."""
 
     abs_diff: np.ndarray
     ssim: np.ndarray
     flip: np.ndarray
-    delta_e: np.ndarray
 
 
 def compute_metrics(reference: np.ndarray, test: np.ndarray, fail: float, hardfail: float
@@ -171,7 +170,7 @@ def compute_metrics(reference: np.ndarray, test: np.ndarray, fail: float, hardfa
     mean_abs, max_abs, worst, diff = abs_error(ref, tst)
     fail_pixels, fail_percent, hard = idiff_counts(ref, tst, fail, hardfail)
     s, s_map = ssim(ref, tst)
-    de_mean, de_p99, de_map = delta_e_2000(ref, tst)
+    de_mean, de_p99, _ = delta_e_2000(ref, tst)
     f_mean, f_map = flip(ref, tst)
     peak = float(ref.max())
     metrics = Metrics(
@@ -179,4 +178,4 @@ def compute_metrics(reference: np.ndarray, test: np.ndarray, fail: float, hardfa
         max_rel=max_abs / peak if peak > 0 else (0.0 if max_abs == 0 else math.inf),
         worst_pixel=worst, fail_pixels=fail_pixels, fail_percent=fail_percent,
         hardfail_pixels=hard, delta_e_mean=de_mean, delta_e_p99=de_p99, flip_mean=f_mean)
-    return metrics, Maps(abs_diff=diff, ssim=s_map, flip=f_map, delta_e=de_map)
+    return metrics, Maps(abs_diff=diff, ssim=s_map, flip=f_map)

@@ -29,13 +29,9 @@ __all__ = [
     "fatt_foley",
     "depth_cue_factor",
     "depth_cue",
-    "reflect",
-    "halfway",
     "reflect_dot_view",
     "halfway_dot_normal",
     "phong_specular",
-    "blinn_specular",
-    "local_illumination",
 ]
 
 
@@ -159,18 +155,6 @@ def depth_cue(I: ArrayLike, Idc: ArrayLike, so: ArrayLike) -> np.ndarray:
     return (np.asarray(I) - Idc) * _scalar(so) + Idc
 
 
-def reflect(L: ArrayLike, N: ArrayLike) -> np.ndarray:
-    """Mirror direction ``R = 2N(N·L) − L`` of unit L about unit N (Foley et al. eq. 16.16)."""
-    L, N = np.asarray(L), np.asarray(N)
-    return 2 * _scalar(dot(N, L)) * N - L
-
-
-def halfway(L: ArrayLike, V: ArrayLike) -> np.ndarray:
-    """Blinn's halfway vector ``H = (L + V)/|L + V|`` (Foley et al. eq. 16.19)."""
-    H = np.asarray(L) + np.asarray(V)
-    return H / _scalar(np.sqrt(dot(H, H)))
-
-
 def reflect_dot_view(N_dot_L: ArrayLike, N_dot_V: ArrayLike, L_dot_V: ArrayLike) -> np.ndarray:
     """``R·V = 2(N·L)(N·V) − L·V``: eq. 16.16 dotted with V, without forming R.
 
@@ -200,6 +184,9 @@ def phong_specular(
     """Phong's specular term ``Iλ = fatt·Ipλ·ks·Osλ·max(R·V, 0)^n`` (Foley et al. eqs. 16.14, 16.15).
 
     There is no highlight where ``N·L <= 0``: the light is behind the surface.
+    Blinn's variant (Foley et al. §16.2.5; Blinn 1977) is the same term with
+    ``N·H`` (:func:`halfway_dot_normal`) passed in place of ``R·V``; an
+    exponent about 4× Phong's gives a similar highlight.
 
     Parameters
     ----------
@@ -211,7 +198,8 @@ def phong_specular(
         Specular colour, RGB ``(..., 3)`` (white for plastic-like highlights).
     R_dot_V
         Cosine between the mirror direction R and the direction V to the
-        viewer, ``(...)``.
+        viewer (:func:`reflect_dot_view`), or ``N·H`` for Blinn's variant,
+        ``(...)``.
     n
         Specular-reflection exponent, ``(...)``, > 0.
     N_dot_L
@@ -229,50 +217,3 @@ def phong_specular(
     lobe = np.fmin(np.fmax(R_dot_V, 0), 1) ** np.asarray(n) * (np.asarray(N_dot_L) > 0)
     scale = np.asarray(fatt) * np.asarray(ks) * lobe
     return np.asarray(Os) * _scalar(scale) * np.asarray(Ip)
-
-
-def blinn_specular(
-    Ip: ArrayLike, ks: ArrayLike, Os: ArrayLike, N_dot_H: ArrayLike, n: ArrayLike, N_dot_L: ArrayLike,
-    fatt: ArrayLike = 1.0,
-) -> np.ndarray:
-    """Blinn's variant ``Iλ = Ipλ·ks·Osλ·max(N·H, 0)^n`` (Foley et al. §16.2.5; Blinn 1977).
-
-    Same parameters as :func:`phong_specular` with ``N·H`` in place of
-    ``R·V``; an exponent about 4× Phong's gives a similar highlight.
-    """
-    return phong_specular(Ip, ks, Os, N_dot_H, n, N_dot_L, fatt)
-
-
-def local_illumination(
-    ki: ArrayLike,
-    Ia: ArrayLike,
-    ka: ArrayLike,
-    Od: ArrayLike,
-    lights: list[tuple[ArrayLike, ArrayLike, ArrayLike, ArrayLike]],
-    kd: ArrayLike,
-    ks: ArrayLike,
-    Os: ArrayLike,
-    n: ArrayLike,
-) -> np.ndarray:
-    """Phong's illumination model for several lights, plus emission (Foley et al. eq. 16.15).
-
-    ``Iλ = kiλ + Iaλ·ka·Odλ + Σ_lights fatt·Ipλ·[kd·Odλ·(N·L) + ks·Osλ·(R·V)^n]``
-
-    Parameters
-    ----------
-    lights
-        One ``(Ip, fatt, N·L, R·V)`` tuple per light; use ``N·H`` for the
-        last entry to get Blinn's model. The sum may exceed the displayable
-        maximum: it is not clamped.
-
-    Examples
-    --------
-    >>> white = [1.0, 1.0, 1.0]
-    >>> local_illumination(0.0, white, 0.1, white, [(white, 1.0, 1.0, 1.0)], 0.45, 0.5, white, 10.0)
-    array([1.05, 1.05, 1.05])
-    """
-    I = emission(ki) + ambient(Ia, ka, Od)
-    for Ip, fatt, N_dot_L, R_dot_V in lights:
-        I = I + lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
-        I = I + phong_specular(Ip, ks, Os, R_dot_V, n, N_dot_L, fatt)
-    return I

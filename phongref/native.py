@@ -16,13 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from phongref import models
+from phongref import memory, models
 from phongref.camera import primary_rays
+from phongref.film import NO_OBJECT, SampleImage
 from phongref.models import dot
 from phongref.scene import DirectionalLight, PointLight, Scene
 from phongref.shapes import Geometry, Hits, vec_outer
 
-__all__ = ["render", "shade", "ShadingTables"]
+__all__ = ["render", "render_samples", "shade", "ShadingTables"]
 
 #: Samples per tile: small enough for the working set to stay in cache.
 BAND_SAMPLES = 65536
@@ -88,8 +89,8 @@ def _gather(table: np.ndarray, m: np.ndarray) -> np.ndarray | np.float32:
     return first[0] if uniform else np.take(table, m)
 
 
-def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | None = None
-          ) -> np.ndarray:
+def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | None = None,
+          seen: np.ndarray | None = None) -> np.ndarray:
     """Radiance of each hit under the local model (Foley et al. eq. 16.15 plus emission).
 
     ``I = ki + Ia·ka·Od + Σ_lights fatt·Ip·[kd·Od·(N·L) + ks·Os·(R·V)^n]``,
@@ -98,6 +99,10 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     against ``geometry`` decides each light's visibility. R·V and N·H are
     formed from dot products (:func:`~phongref.models.reflect_dot_view`), not
     from R and H vectors.
+
+    ``seen``, when given, is an ``(N, L)`` bool array that receives, for each
+    hit and light, whether the light reaches it (N·L > 0 and not shadowed):
+    the labels of the label-aware comparison (:mod:`phongref.film`).
     """
     m = hits.material
     N, V, P = hits.n, hits.v, hits.p
@@ -113,7 +118,7 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     shadows = scene.render.shadows and geometry is not None
     if shadows:
         origin = _shadow_origins(P, N)
-    for light in scene.lights:
+    for j, light in enumerate(scene.lights):
         Ip = np.asarray(light.intensity, f32)
         if isinstance(light, DirectionalLight):
             L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
@@ -127,6 +132,8 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
         N_dot_L = dot(N, L)
         if shadows:
             N_dot_L = N_dot_L * ~_shadowed(geometry, origin, light, hits.obj)
+        if seen is not None:
+            seen[:, j] = N_dot_L > 0
         I += models.lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
         if specular:
             lobe = _lobe_cosine(N_dot_L, N_dot_V, dot(L, V), blinn, any_blinn, all_blinn)
@@ -195,22 +202,82 @@ def _shadowed(geometry: Geometry, origin: np.ndarray, light: DirectionalLight | 
     return geometry.occluded(origin, L, dist * (1 - SHADOW_EPSILON), start)
 
 
-def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice
-                 ) -> np.ndarray:
+def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice,
+                labels: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, and their labels.
+
+    Labels (``(N, 1 + L)`` int32, see :class:`~phongref.film.SampleImage`)
+    are only gathered when asked for.
+    """
     r = scene.render
-    k = r.strata
-    origin, d = primary_rays(scene.camera, r.width, r.height, k, rows, cols)
+    origin, d = primary_rays(scene.camera, r.width, r.height, r.strata, rows, cols)
     idx, hits = geometry.trace(origin, d)
-    if idx.size == d.shape[0]:  # every sample hit something
-        radiance = np.ascontiguousarray(shade(hits, scene, tables, geometry).T)  # (3, N) memory
+    count = d.shape[0]
+    seen = np.zeros((idx.size, len(scene.lights)), dtype=bool) if labels else None
+    if idx.size == count:  # every sample hit something
+        radiance = np.ascontiguousarray(shade(hits, scene, tables, geometry, seen).T)  # (3, N) memory
     else:
-        radiance = np.empty((3, d.shape[0]), dtype=f32)
+        radiance = np.empty((3, count), dtype=f32)
         radiance[:] = tables.background[:, None]
         if idx.size:
-            radiance[:, idx] = shade(hits, scene, tables, geometry).T
+            radiance[:, idx] = shade(hits, scene, tables, geometry, seen).T
+    if not labels:
+        return radiance, None
+    lab = np.zeros((count, 1 + len(scene.lights)), dtype=np.int32)
+    lab[:, 0] = NO_OBJECT
+    lab[idx, 0] = hits.obj
+    lab[idx, 1:] = seen
+    return radiance, lab
+
+
+def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice
+                 ) -> np.ndarray:
+    k = scene.render.strata
+    radiance, _ = _trace_tile(scene, geometry, tables, rows, cols)
     # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
     band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
     return band.reshape(3, rows.stop - rows.start, cols.stop - cols.start).transpose(1, 2, 0)
+
+
+def _tiles(width: int, height: int, spp: int) -> list[tuple[slice, slice]]:
+    """Tiles of at most BAND_SAMPLES samples: whole rows where they fit, else runs of columns,
+    so memory stays bounded for any width and spp."""
+    rows_per_tile = max(1, BAND_SAMPLES // (width * spp))
+    cols_per_tile = min(width, max(1, BAND_SAMPLES // spp))
+    return [(slice(i, min(i + rows_per_tile, height)), slice(j, min(j + cols_per_tile, width)))
+            for i in range(0, height, rows_per_tile) for j in range(0, width, cols_per_tile)]
+
+
+def render_samples(scene: Scene) -> SampleImage:
+    """Render ``scene`` natively, keeping every sample and its labels.
+
+    The label-aware comparison needs each sample, not only the pixels:
+    see :mod:`phongref.film` for the sample grid. Memory grows with
+    ``width·height·spp`` (about 20 bytes per sample plus 4 per light).
+
+    Returns
+    -------
+    SampleImage
+        Samples ``(H·k, W·k, 3)`` float32 and labels ``(H·k, W·k, 1 + L)``.
+    """
+    r = scene.render
+    memory.require_memory(memory.native_samples_bytes(r.width, r.height, r.spp, len(scene.lights)),
+                          f"a sample-by-sample native render of {r.width}×{r.height} at {r.spp} spp")
+    k = r.strata
+    geometry = Geometry(scene)
+    tables = ShadingTables.from_scene(scene)
+    n_labels = 1 + len(scene.lights)
+    samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
+    labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
+    for rows, cols in _tiles(r.width, r.height, r.spp):
+        radiance, lab = _trace_tile(scene, geometry, tables, rows, cols, labels=True)
+        nr, nc = rows.stop - rows.start, cols.stop - cols.start
+        # Camera order (b, a, row, col) → sample grid (row·k + b, col·k + a).
+        grid = (slice(rows.start * k, rows.stop * k), slice(cols.start * k, cols.stop * k))
+        samples[grid] = radiance.reshape(3, k, k, nr, nc).transpose(3, 1, 4, 2, 0).reshape(nr * k, nc * k, 3)
+        labels[grid] = lab.reshape(k, k, nr, nc, n_labels).transpose(2, 0, 3, 1, 4).reshape(
+            nr * k, nc * k, n_labels)
+    return SampleImage(samples, labels, k)
 
 
 def render(scene: Scene, *, threads: int | None = None,
@@ -232,14 +299,11 @@ def render(scene: Scene, *, threads: int | None = None,
         Linear RGB, float32, shape ``(height, width, 3)``, row 0 at the top.
     """
     r = scene.render
+    memory.require_memory(memory.native_render_bytes(r.width, r.height, r.spp, BAND_SAMPLES, threads),
+                          f"a native render of {r.width}×{r.height} at {r.spp} spp")
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
-    # Tiles of at most BAND_SAMPLES samples: whole rows where they fit, else
-    # runs of columns, so memory stays bounded for any width and spp.
-    rows_per_tile = max(1, BAND_SAMPLES // (r.width * r.spp))
-    cols_per_tile = min(r.width, max(1, BAND_SAMPLES // r.spp))
-    tiles = [(slice(i, min(i + rows_per_tile, r.height)), slice(j, min(j + cols_per_tile, r.width)))
-             for i in range(0, r.height, rows_per_tile) for j in range(0, r.width, cols_per_tile)]
+    tiles = _tiles(r.width, r.height, r.spp)
     image = np.empty((r.height, r.width, 3), dtype=f32)
     threads = threads or min(os.cpu_count() or 1, 8)
     rows_done = 0

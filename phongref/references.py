@@ -49,7 +49,10 @@ def load_reference_image(name: str, root: Path | None = None) -> np.ndarray:
     if not path.is_file():
         raise PhongrefError(f"{path}: no stored reference image for {name!r}; "
                             "run 'phongref references --update'")
-    return read_exr(path)
+    try:
+        return read_exr(path)
+    except PhongrefError as exc:
+        raise PhongrefError(f"{exc}; run 'phongref references --update' to rewrite it") from None
 
 
 @dataclass(frozen=True)
@@ -57,9 +60,9 @@ class RefStatus:
     """Whether a setup's stored scene and image match a fresh translation/render."""
 
     name: str
-    scene: str  # "ok", "new" or "differs"
+    scene: str  # "ok", "new", "differs" or "corrupt" (unreadable)
     image: str
-    image_error: float  # max |stored − fresh| / max(fresh); inf when missing
+    image_error: float  # max |stored − fresh| / max(fresh); inf when missing or corrupt
 
     @property
     def ok(self) -> bool:
@@ -76,13 +79,24 @@ def _fresh(name: str, variant: str | None) -> tuple[str, np.ndarray]:
     return xml, render_mitsuba(scene, variant=variant)
 
 
+def _scene_state(path: Path, xml: str) -> str:
+    if not path.is_file():
+        return "new"
+    try:
+        return "ok" if path.read_text(encoding="utf-8") == xml else "differs"
+    except (OSError, UnicodeDecodeError):
+        return "corrupt"
+
+
 def _status(name: str, xml: str, image: np.ndarray, root: Path | None) -> RefStatus:
     sp, ip = scene_path(name, root), image_path(name, root)
-    scene_state = "new" if not sp.is_file() else (
-        "ok" if sp.read_text(encoding="utf-8") == xml else "differs")
+    scene_state = _scene_state(sp, xml)
     if not ip.is_file():
         return RefStatus(name, scene_state, "new", float("inf"))
-    stored = read_exr(ip)
+    try:
+        stored = read_exr(ip)
+    except PhongrefError:  # truncated, garbage, not RGB: what update is for
+        return RefStatus(name, scene_state, "corrupt", float("inf"))
     if stored.shape != image.shape:
         return RefStatus(name, scene_state, "differs", float("inf"))
     err = float(np.abs(stored - image).max() / max(float(image.max()), 1e-12))

@@ -7,22 +7,25 @@ folder and put in place at the end (:func:`phongref.publish.publish`).
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 
 from phongref import gallery, setups
 from phongref.compare import Comparison, compare_setup
+from phongref.image import write_png
 from phongref.progress import progress_bar
 from phongref.publish import (
     colourbar_css,
-    display_png,
     environment_info,
     heatmap_png,
     publish,
     render_template,
 )
+from phongref.scene import Scene
 from phongref.thresholds import IDIFF_FAIL
 
 __all__ = ["build_report", "write_gallery"]
@@ -30,24 +33,50 @@ __all__ = ["build_report", "write_gallery"]
 DIFF_CMAP, SSIM_CMAP = "inferno", "viridis"
 
 
-def _setup_files(run_dir: Path, c: Comparison) -> dict:
-    name = c.name
+#: Where the difference map marks the pixels that hold an edge flip.
+FLIP_MARK = (0.0, 1.0, 1.0)
+
+
+def _slug(index: int, name: str) -> str:
+    """A file and anchor name for a row: its position, then the name's safe characters."""
+    return f"{index:02d}-" + (re.sub(r"[^A-Za-z0-9_.-]", "_", name)[:40] or "scene")
+
+
+def _diff_png(path: Path, c: Comparison, vmax: float) -> None:
+    """The absolute-difference map, with the pixels holding an edge flip marked (cyan)."""
+    rgba = matplotlib.colormaps[DIFF_CMAP](np.clip(c.maps.abs_diff / (vmax if vmax > 0 else 1.0), 0, 1))
+    rgb = rgba[..., :3]
+    if c.flips is not None:
+        rgb[c.flips.mask] = FLIP_MARK
+    write_png(path, rgb, encoding="linear")
+
+
+def _scene_text(scene: Scene) -> str:
+    try:
+        return Path(scene.source).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return "(no scene file)"
+
+
+def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int) -> dict:
+    slug = _slug(index, c.name)
     d = run_dir / "setups"
     d.mkdir(exist_ok=True)
-    display_png(d / f"{name}-native.png", c.native)
-    display_png(d / f"{name}-mitsuba.png", c.other)
-    diff_max = float(c.maps.abs_diff.max())
-    heatmap_png(d / f"{name}-diff.png", c.maps.abs_diff, 0.0, diff_max, DIFF_CMAP)
+    write_png(d / f"{slug}-native.png", c.native)
+    write_png(d / f"{slug}-mitsuba.png", c.other)
+    flip_free = c.maps.abs_diff if c.flips is None else c.maps.abs_diff[~c.flips.mask]
+    # Scaled to the largest difference away from edge flips, which are marked instead.
+    diff_max = float(flip_free.max()) if flip_free.size else 0.0
+    _diff_png(d / f"{slug}-diff.png", c, diff_max)
     ssim_min = float(min(c.maps.ssim.min(), 0.999))
-    heatmap_png(d / f"{name}-ssim.png", c.maps.ssim, ssim_min, 1.0, SSIM_CMAP)
-    display_png(d / f"{name}-flip.png", np.clip(c.maps.flip, 0, 1), "linear")
-    rel = f"{run_dir.name}/setups/{name}"
-    scene = setups.load(name)
+    heatmap_png(d / f"{slug}-ssim.png", c.maps.ssim, ssim_min, 1.0, SSIM_CMAP)
+    write_png(d / f"{slug}-flip.png", np.clip(c.maps.flip, 0, 1), "linear")
+    rel = f"{run_dir.name}/setups/{slug}"
+    r = scene.render
     return {
-        "name": name, "passed": c.passed, "description": scene.description,
-        "metrics": c.metrics, "checks": c.checks, "seconds": c.seconds,
-        "size": f"{scene.render.width}×{scene.render.height}, {scene.render.spp} spp",
-        "toml": setups.path(name).read_text(encoding="utf-8"),
+        "name": c.name, "anchor": slug, "passed": c.passed, "description": scene.description,
+        "metrics": c.metrics, "checks": c.checks, "seconds": c.seconds, "flips": c.flips,
+        "size": f"{r.width}×{r.height}, {r.spp} spp", "toml": _scene_text(scene),
         "native": f"{rel}-native.png", "mitsuba": f"{rel}-mitsuba.png", "diff": f"{rel}-diff.png",
         "ssim": f"{rel}-ssim.png", "flip": f"{rel}-flip.png",
         "diff_max": diff_max, "ssim_min": ssim_min,
@@ -56,18 +85,23 @@ def _setup_files(run_dir: Path, c: Comparison) -> dict:
 
 def build_report(out_dir: str | Path = "reports", names: list[str] | None = None,
                  galleries: bool = True, variant: str | None = None) -> tuple[Path, bool]:
-    """Render, compare and write the report; return (page path, all passed)."""
+    """Render, compare and write the report; return (page path, all passed).
+
+    ``names`` are built-in setups and scene files, mixed (default: every
+    setup). Each is rendered by both renderers and compared label-aware.
+    """
     from phongref.mitsuba.variant import choose_variant
 
-    names = names or setups.names()
+    entries = setups.resolve_all(names or [])
     variant = variant or choose_variant().name
     keys = list(gallery.FIGURES) if galleries else []
-    total = len(names) + gallery.gallery_count(keys)
+    total = len(entries) + gallery.gallery_count(keys)
     t0 = time.perf_counter()
     with publish(out_dir) as (run_dir, write_page), progress_bar("report", total) as advance:
         rows = []
-        for name in names:
-            rows.append(_setup_files(run_dir, compare_setup(name, against="mitsuba", variant=variant)))
+        for i, (name, scene) in enumerate(entries):
+            c = compare_setup(name, against="mitsuba", scene=scene, variant=variant)
+            rows.append(_setup_files(run_dir, c, scene, i))
             advance(name)
         figures = gallery.build_gallery(run_dir / "gallery", keys, "linear", 128, 4, variant, advance)
         if figures:
@@ -77,8 +111,7 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
         n_fail = sum(not r["passed"] for r in rows) + sum(not f["passed"] for f in figures)
         html = render_template(
             "report.html.j2", rows=rows, env=environment_info(variant), n_fail=n_fail,
-            figures=[{"key": f["key"], "title": f["title"], "passed": f["passed"],
-                      "native": f"{run_dir.name}/gallery/{f['native']}"} for f in figures],
+            figures=[{"key": f["key"], "passed": f["passed"]} for f in figures],
             gallery_page=f"{run_dir.name}/gallery/index.html" if figures else None,
             diff_bar=colourbar_css(DIFF_CMAP), ssim_bar=colourbar_css(SSIM_CMAP),
             idiff_fail=IDIFF_FAIL, elapsed=f"{time.perf_counter() - t0:.1f} s")
@@ -104,7 +137,7 @@ def write_gallery(which: str = "all", out_dir: str | Path = "reports/gallery", e
 
     keys = gallery.resolve_keys(which)
     variant = variant or choose_variant().name
-    with publish(out_dir) as (run_dir, write_page), \
+    with publish(out_dir, kind="gallery") as (run_dir, write_page), \
             progress_bar("gallery", gallery.gallery_count(keys)) as advance:
         figures = gallery.build_gallery(run_dir, keys, encoding, size, spp, variant, advance)
         write_page(_gallery_html(figures, encoding, variant, prefix=f"{run_dir.name}/", back=None))

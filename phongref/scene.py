@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -52,6 +54,29 @@ LOBES = ("phong", "blinn")
 #: Largest samples per pixel (256²): one pixel's samples must fit a render tile.
 MAX_SPP = 65536
 OBJECT_TYPES = ("sphere", "rectangle")
+#: Largest image width and height: 16384² float32 RGB is 3 GiB, and both
+#: renderers (and Mitsuba's film) index pixels with 32-bit integers.
+MAX_SIZE = 16384
+
+# Bounds on values, so that everything the file says survives float32 (largest
+# 3.4e38, about 7 digits, smallest normal 1.2e-38) through both renderers:
+# squared distances (attenuation, ray-sphere discriminants) of positions up to
+# 1e6 stay below 1e13, sums of products of three radiometric values up to 1e6
+# (fatt·Ip·kd·Od, ks·Os·Ip, Ia·ka·Od) stay below 1e19, and a length, scale
+# factor or direction of at least 1e-6 squares to at least 1e-12, far from
+# float32's underflow. Larger scenes can be rescaled to fit: the models do not
+# depend on units. Documented in docs/scene-format.md ("Limits").
+#: Largest |coordinate| of a position or translation, and largest length
+#: (radius, scale factor, depth-cue distance).
+MAX_COORD = 1e6
+#: Smallest non-zero length, scale factor, attenuation coefficient and
+#: direction norm; the smallest exponent n.
+MIN_LENGTH = 1e-6
+#: Largest radiometric value: intensities, colours, ka, kd, ks, ki.
+MAX_RADIANCE = 1e6
+#: Largest specular exponent n and attenuation coefficient.
+MAX_EXPONENT = 1e6
+MAX_ATTENUATION = 1e6
 #: Object types the format reserves for later issues.
 RESERVED_OBJECT_TYPES = {"mesh": "triangle meshes"}
 
@@ -266,12 +291,15 @@ class _Table:
         value = self.raw(key, default)
         return _check_number(value, self, key, minimum, positive, maximum)
 
-    def integer(self, key: str, default: Any = _MISSING, *, minimum: int = 1) -> int:
+    def integer(self, key: str, default: Any = _MISSING, *, minimum: int = 1,
+                maximum: int | None = None) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(key, f"must be an integer, got {_type_name(value)}")
         if value < minimum:
-            raise self.error(key, f"must be >= {minimum}, got {value}")
+            raise self.error(key, f"must be >= {minimum}, got {_int_text(value)}")
+        if maximum is not None and value > maximum:
+            raise self.error(key, f"must be <= {maximum}, got {_int_text(value)}")
         return value
 
     def boolean(self, key: str, default: Any = _MISSING) -> bool:
@@ -289,18 +317,33 @@ class _Table:
         return value
 
     def vector(self, key: str, default: Any = _MISSING, *, nonzero: bool = False) -> Vec3:
+        """A point or direction, each component within ±MAX_COORD.
+
+        ``nonzero``: a direction, whose norm must be at least MIN_LENGTH.
+        """
         value = self.raw(key, default)
-        vec = _check_triple(value, self, key, minimum=None)
-        if nonzero and math.hypot(*vec) == 0.0:
-            raise self.error(key, "must not be a zero-length vector")
+        vec = _check_triple(value, self, key, minimum=-MAX_COORD, maximum=MAX_COORD)
+        if nonzero:
+            norm = math.hypot(*vec)
+            if norm == 0.0:
+                raise self.error(key, "must not be a zero-length vector")
+            if norm < MIN_LENGTH:
+                raise self.error(key, f"must have a length of at least {MIN_LENGTH:g}, got {norm:g}")
         return vec
 
     def rgb(self, key: str, default: Any = _MISSING) -> RGB:
-        """An RGB triple of non-negative numbers; a single number means grey."""
+        """An RGB triple of numbers in [0, MAX_RADIANCE]; a single number means grey."""
         value = self.raw(key, default)
         if isinstance(value, int | float) and not isinstance(value, bool):
             value = [value] * 3
-        return _check_triple(value, self, key, minimum=0.0)
+        return _check_triple(value, self, key, minimum=0.0, maximum=MAX_RADIANCE)
+
+    def length(self, key: str, default: Any = _MISSING) -> float:
+        """A positive length in [MIN_LENGTH, MAX_COORD]."""
+        value = self.number(key, default, minimum=None, positive=True, maximum=MAX_COORD)
+        if value < MIN_LENGTH:
+            raise self.error(key, f"must be >= {MIN_LENGTH:g}, got {value:g}")
+        return value
 
     def table(self, key: str, default: Any = _MISSING) -> _Table:
         return _Table(self.raw(key, default), self.key(key), self.source)
@@ -324,11 +367,21 @@ def _type_name(value: Any) -> str:
             list: "an array", dict: "a table"}.get(type(value), type(value).__name__)
 
 
+def _int_text(value: int) -> str:
+    """An integer for a message; a huge one by its size (str() refuses > 4300 digits)."""
+    if value.bit_length() <= 128:
+        return str(value)
+    return f"an integer of about {int(value.bit_length() * math.log10(2))} digits"
+
+
 def _check_number(value: Any, table: _Table, key: str, minimum: float | None,
                   positive: bool, maximum: float | None) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise table.error(key, f"must be a number, got {_type_name(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise table.error(key, f"must be finite, got {_int_text(value)}") from None
     if not math.isfinite(value):
         raise table.error(key, f"must be finite, got {value}")
     if positive and value <= 0.0:
@@ -340,20 +393,21 @@ def _check_number(value: Any, table: _Table, key: str, minimum: float | None,
     return value
 
 
-def _check_triple(value: Any, table: _Table, key: str, minimum: float | None) -> Vec3:
+def _check_triple(value: Any, table: _Table, key: str, minimum: float | None,
+                  maximum: float | None = None) -> Vec3:
     if not isinstance(value, list) or len(value) != 3:
         raise table.error(key, f"must be an array of 3 numbers, got {_type_name(value)}"
                           + (f" of length {len(value)}" if isinstance(value, list) else ""))
     out = []
     for i, v in enumerate(value):
-        out.append(_check_number(v, table, f"{key}[{i}]", minimum, False, None))
+        out.append(_check_number(v, table, f"{key}[{i}]", minimum, False, maximum))
     return (out[0], out[1], out[2])
 
 
 def _parse_render(t: _Table) -> RenderSettings:
     settings = RenderSettings(
-        width=t.integer("width", RenderSettings.width),
-        height=t.integer("height", RenderSettings.height),
+        width=t.integer("width", RenderSettings.width, maximum=MAX_SIZE),
+        height=t.integer("height", RenderSettings.height, maximum=MAX_SIZE),
         spp=t.integer("spp", RenderSettings.spp),
         background=t.rgb("background", list(RenderSettings.background)),
         shadows=t.boolean("shadows", RenderSettings.shadows),
@@ -377,6 +431,9 @@ def _parse_camera(t: _Table) -> Camera:
     view = np.subtract(cam.target, cam.origin)
     if np.linalg.norm(view) == 0.0:
         raise t.error("target", "must differ from camera.origin (zero-length view direction)")
+    if np.linalg.norm(view) < MIN_LENGTH:
+        raise t.error("target", f"must be at least {MIN_LENGTH:g} from camera.origin, "
+                      f"got {np.linalg.norm(view):g}")
     cross = np.cross(view / np.linalg.norm(view), np.asarray(cam.up) / np.linalg.norm(cam.up))
     if np.linalg.norm(cross) < 1e-6:
         raise t.error("up", "must not be parallel to the view direction (target - origin)")
@@ -390,9 +447,12 @@ def _parse_attenuation(t: _Table) -> Attenuation:
             raise t.error("attenuation",
                           f"must be 'none', 'inverse_square' or [c1, c2, c3]; got {value!r}")
         return Attenuation(value)  # type: ignore[arg-type]
-    c = _check_triple(value, t, "attenuation", minimum=0.0)
+    c = _check_triple(value, t, "attenuation", minimum=0.0, maximum=MAX_ATTENUATION)
     if c[0] == c[1] == c[2] == 0.0:
         raise t.error("attenuation", "c1, c2, c3 must not all be 0 (fatt would be infinite)")
+    for i, ci in enumerate(c):
+        if 0.0 < ci < MIN_LENGTH:
+            raise t.error(f"attenuation[{i}]", f"must be 0 or >= {MIN_LENGTH:g}, got {ci:g}")
     return Attenuation("foley", c)
 
 
@@ -411,14 +471,17 @@ def _parse_light(t: _Table) -> Light:
 def _parse_depth_cue(t: _Table) -> DepthCue:
     cue = DepthCue(
         colour=t.rgb("colour"),
-        near=t.number("near"),
-        far=t.number("far"),
+        near=t.number("near", maximum=MAX_COORD),
+        far=t.number("far", maximum=MAX_COORD),
         s_near=t.number("s_near", 1.0, maximum=1.0),
         s_far=t.number("s_far", 0.0, maximum=1.0),
     )
     t.finish()
     if cue.far <= cue.near:
         raise t.error("far", f"must be greater than near ({cue.near:g}), got {cue.far:g}")
+    if cue.far - cue.near < MIN_LENGTH:  # so would divide by almost 0
+        raise t.error("far", f"must be greater than near ({cue.near:g}) by at least {MIN_LENGTH:g}, "
+                      f"got {cue.far:g}")
     return cue
 
 
@@ -426,15 +489,17 @@ def _parse_material(name: str, t: _Table) -> Material:
     mat = Material(
         name=name,
         ki=t.rgb("ki", [0.0, 0.0, 0.0]),
-        ka=t.number("ka", 0.0),
-        kd=t.number("kd", 0.0),
-        ks=t.number("ks", 0.0),
-        n=t.number("n", 1.0, positive=True),
+        ka=t.number("ka", 0.0, maximum=MAX_RADIANCE),
+        kd=t.number("kd", 0.0, maximum=MAX_RADIANCE),
+        ks=t.number("ks", 0.0, maximum=MAX_RADIANCE),
+        n=t.number("n", 1.0, minimum=None, positive=True, maximum=MAX_EXPONENT),
         Od=t.rgb("Od", [1.0, 1.0, 1.0]),
         Os=t.rgb("Os", [1.0, 1.0, 1.0]),
         lobe=t.string("lobe", "phong", choices=LOBES),  # type: ignore[arg-type]
     )
     t.finish()
+    if mat.n < MIN_LENGTH:  # float32 would round it to 0, and x^0 = 1 everywhere
+        raise t.error("n", f"must be >= {MIN_LENGTH:g}, got {mat.n:g}")
     return mat
 
 
@@ -453,17 +518,37 @@ def _parse_transform(t: _Table) -> list[tuple[str, Any]]:
             value = step.raw("scale")
             if isinstance(value, int | float) and not isinstance(value, bool):
                 value = [value] * 3
-            scale = _check_triple(value, step, "scale", minimum=None)
+            scale = _check_triple(value, step, "scale", minimum=-MAX_COORD, maximum=MAX_COORD)
             if 0.0 in scale:
                 raise step.error("scale", "must not contain 0 (the transform would be singular)")
+            for j, sj in enumerate(scale):
+                if abs(sj) < MIN_LENGTH:
+                    raise step.error(f"scale[{j}]", f"must be at least {MIN_LENGTH:g} in magnitude, "
+                                     f"got {sj:g}")
             steps.append(("scale", scale))
         elif kind == "rotate":
             steps.append(("rotate", (step.vector("rotate", nonzero=True),
-                                     step.number("angle", minimum=None))))
+                                     step.number("angle", minimum=-MAX_COORD, maximum=MAX_COORD))))
         else:
             steps.append(("translate", step.vector("translate")))
         step.finish()
+    _check_composed(t, steps)
     return steps
+
+
+def _check_composed(t: _Table, steps: list[tuple[str, Any]]) -> None:
+    """The steps together must stay within the bounds each step obeys alone."""
+    if not steps:
+        return
+    m = compose(steps)
+    stretch = np.linalg.svd(m[:3, :3], compute_uv=False)
+    move = float(np.abs(m[:3, 3]).max())
+    if stretch[0] > MAX_COORD or move > MAX_COORD:
+        raise t.error("transform", f"the steps together scale by {stretch[0]:g} and move by {move:g}; "
+                      f"both must be <= {MAX_COORD:g}")
+    if stretch[-1] < MIN_LENGTH:
+        raise t.error("transform", f"the steps together shrink an axis to {stretch[-1]:g}; "
+                      f"it must stay >= {MIN_LENGTH:g}")
 
 
 def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
@@ -478,7 +563,7 @@ def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
         raise t.error("material", f"no material named {material!r} (materials: {known})")
     obj: Object
     if kind == "sphere":
-        obj = Sphere(t.vector("center"), t.number("radius", positive=True), material)
+        obj = Sphere(t.vector("center"), t.length("radius"), material)
     else:
         steps = _parse_transform(t)
         obj = Rectangle(tuple(tuple(float(x) for x in row) for row in compose(steps)), material,
@@ -532,7 +617,7 @@ def load_scene(path: str | Path) -> Scene:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = _read_scene_file(path).decode("utf-8")
     except OSError as exc:
         raise SceneError(str(path), "<file>", f"cannot be read: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
@@ -541,4 +626,41 @@ def load_scene(path: str | Path) -> Scene:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(str(path), "<toml>", f"is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise SceneError(str(path), "<toml>", "is nested too deeply (arrays or tables inside "
+                         "each other hundreds of levels deep)") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise SceneError(str(path), "<toml>", f"cannot be parsed: {exc}") from None
     return parse_scene(data, str(path))
+
+
+#: Largest scene file: real scenes are a few KiB; this keeps /dev/zero-like
+#: mistakes from filling memory.
+MAX_FILE_BYTES = 16 * 2**20
+
+
+def _read_scene_file(path: Path) -> bytes:
+    """The bytes of a regular file of at most MAX_FILE_BYTES.
+
+    Checked before opening (a FIFO would block ``open`` until a writer comes,
+    a device may never end), and again on the opened file, which is opened
+    non-blocking so that a file swapped for a FIFO in between cannot block.
+    """
+
+    def refuse(st: os.stat_result) -> None:
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+            raise SceneError(str(path), "<file>", f"cannot be read: {kind}")
+        if st.st_size > MAX_FILE_BYTES:
+            raise SceneError(str(path), "<file>", f"is {st.st_size / 2**20:.0f} MiB; a scene file "
+                             f"must be at most {MAX_FILE_BYTES // 2**20} MiB")
+
+    refuse(os.stat(path))
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    with os.fdopen(fd, "rb") as f:
+        refuse(os.fstat(f.fileno()))
+        data = f.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:  # grew after the check
+        raise SceneError(str(path), "<file>", f"is larger than {MAX_FILE_BYTES // 2**20} MiB; "
+                         f"a scene file must be at most {MAX_FILE_BYTES // 2**20} MiB")
+    return data

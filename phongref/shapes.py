@@ -5,8 +5,9 @@ buffer, so a rasterizer for meshes or a ray tracer's bounce can fill the same
 buffer and reuse the shading unchanged.
 
 Layout: arrays of 3-vectors have shape ``(N, 3)`` but live in ``(3, N)``
-memory (see :func:`vec_empty`); numpy's loops then run over contiguous
-components, several times faster than over interleaved xyz.
+memory (the transpose of a ``(3, N)`` array, see :func:`vec_outer`); numpy's
+loops then run over contiguous components, several times faster than over
+interleaved xyz.
 """
 
 from __future__ import annotations
@@ -18,16 +19,10 @@ import numpy as np
 from phongref.models import dot
 from phongref.scene import Object, Rectangle, Scene, Sphere
 
-__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_empty", "vec_outer",
-           "vec_take"]
+__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_outer", "vec_take"]
 
 _NO_HIT = np.float32(np.inf)
 f32 = np.float32
-
-
-def vec_empty(n: int) -> np.ndarray:
-    """An uninitialised ``(n, 3)`` float32 array stored as ``(3, n)``."""
-    return np.empty((3, n), dtype=f32).T
 
 
 def vec_outer(s: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -44,12 +39,15 @@ def vec_take(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Hits:
-    """Nearest hits of a batch of N rays.
+    """The hits of a batch of rays, one entry per ray that hit something.
+
+    :meth:`Geometry.trace` fills it compactly (misses are left out and
+    reported by index), so every entry is a real hit.
 
     Attributes
     ----------
     t
-        Distance along the (unit) ray, ``(N,)``; ``inf`` where nothing was hit.
+        Distance along the (unit) ray, ``(N,)``.
     p
         Hit position, ``(N, 3)``.
     n
@@ -57,10 +55,9 @@ class Hits:
     v
         Unit direction V from the hit towards the viewer, ``(N, 3)``.
     material
-        Index into the scene's material table, ``(N,)``; -1 where nothing
-        was hit.
+        Index into the scene's material table, ``(N,)``.
     obj
-        Index of the object hit, ``(N,)`` (-1 where nothing was hit).
+        Index of the object hit, ``(N,)``.
     uv
         Surface parameterisation (Mitsuba's for each shape), ``(N, 2)``,
         when it was asked for (texture lookups), else None.
@@ -74,15 +71,9 @@ class Hits:
     obj: np.ndarray
     uv: np.ndarray | None = None
 
-    @property
-    def valid(self) -> np.ndarray:
-        """Where a ray hit something."""
-        return self.material >= 0
 
-
-def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: float,
-                     t_min: float = 0.0) -> np.ndarray:
-    """Nearest ``t > t_min`` where ``o + t·d`` meets a sphere (``inf`` on a miss).
+def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
+    """Nearest ``t > 0`` where ``o + t·d`` meets a sphere (``inf`` on a miss).
 
     ``d`` must be unit length. The discriminant is formed from the distance
     of the centre to the ray line (Haines et al., *Ray Tracing Gems* ch. 7),
@@ -99,13 +90,13 @@ def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: f
     with np.errstate(divide="ignore", invalid="ignore"):
         t0 = c / q
     near, far = np.minimum(t0, q), np.maximum(t0, q)
-    t = np.where(near > t_min, near, far)
-    return np.where((disc >= 0) & (t > t_min), t, _NO_HIT).astype(f32, copy=False)
+    t = np.where(near > 0, near, far)
+    return np.where((disc >= 0) & (t > 0), t, _NO_HIT).astype(f32, copy=False)
 
 
-def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray,
-                        t_min: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest ``t > t_min`` where ``o + t·d`` meets a rectangle, and the local (x, y) there.
+def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest ``t > 0`` where ``o + t·d`` meets a rectangle, and the local (x, y) there.
 
     The rectangle is [-1, 1]² in the z = 0 plane of its local frame;
     ``to_local`` is the inverse of its 4×4 ``to_world``.
@@ -120,7 +111,7 @@ def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray,
         t = -local(2, o, True) / local(2, d, False)
     x = local(0, o, True) + t * local(0, d, False)
     y = local(1, o, True) + t * local(1, d, False)
-    hit = (t > t_min) & (np.abs(x) <= 1) & (np.abs(y) <= 1)
+    hit = (t > 0) & (np.abs(x) <= 1) & (np.abs(y) <= 1)
     return np.where(hit, t, _NO_HIT).astype(f32, copy=False), x, y
 
 

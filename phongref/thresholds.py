@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
 
 from phongref.metrics import Metrics
 
@@ -44,8 +45,14 @@ class Check:
 
     @property
     def would_pass_at(self) -> float:
-        """The threshold value at which this measurement would have passed."""
-        return self.measured
+        """The tightest threshold, in the digits a report prints, that this measurement passes.
+
+        The measured value as :func:`format_number` writes it, rounded
+        outward (up for ``<=``, down for ``>=``) where plain rounding would
+        print a value that still fails: PSNR 39.99999999999999 passes at
+        ``>= 39.9999``, not at the ``>= 40`` that 6-digit rounding shows.
+        """
+        return _round_outward(self.measured, self.threshold.op)
 
     def describe(self) -> str:
         t = self.threshold
@@ -72,6 +79,18 @@ def format_number(x: float) -> str:
     return f"{x:.3e}"
 
 
+def _round_outward(x: float, op: str) -> float:
+    """``x`` in :func:`format_number`'s digits, rounded so that ``x op result`` holds."""
+    x = float(x)
+    printed = float(format_number(x))
+    if not math.isfinite(x) or (printed >= x if op == "<=" else printed <= x):
+        return printed if math.isfinite(x) else x
+    digits = 6 if 1e-3 <= abs(x) < 1e4 else 4  # the two forms of format_number
+    quantum = Decimal(1).scaleb(math.floor(math.log10(abs(x))) - digits + 1)
+    rounding = ROUND_CEILING if op == "<=" else ROUND_FLOOR
+    return float(Decimal(x).quantize(quantum, rounding=rounding))
+
+
 _SAME_RAYS = ("both renderers trace the same rays in float32, so only rounding differs "
               "(measured: ~1e-6 of the maximum)")
 
@@ -91,11 +110,7 @@ DEFAULTS: dict[str, Threshold] = {t.metric: t for t in (
 )}
 
 #: Per-comparison overrides: name → {metric: (value, reason)}.
-_GRAZING = ("a shadow ray that grazes the sphere within float32 precision (seen: 4e-7 of its radius) "
-            "falls either way in the two renderers and flips one stratum sample; fail_percent still "
-            "bounds how many pixels may do so")
 OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
-    "shadows": {"max_rel": (0.5, _GRAZING), "max_abs": (0.5, _GRAZING)},
     # The highlight (R·V)^200 amplifies float32 rounding of R·V 200 times.
     **{f"specular_n{n:g}_ks{ks:g}": {"max_rel": (4e-5, "(R·V)^200 amplifies the float32 rounding "
                                                  "of R·V 200 times (measured 1.4e-5 at ks = 0.5)")}
@@ -103,18 +118,111 @@ OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
 }
 
 
-def thresholds_for(name: str) -> list[Threshold]:
-    """The thresholds of a named comparison: defaults with its overrides."""
+#: Share of all samples that may be edge flips (label-aware comparison).
+EDGE_FLIP_SHARE = 1e-4
+
+#: The checks of a label-aware comparison, on top of :data:`DEFAULTS` (which
+#: then see the native image with every edge sample and edge flip taken from
+#: the reference, so that they judge the interior samples; see
+#: :func:`phongref.compare.edge_flips`).
+LABEL_CHECKS: dict[str, Threshold] = {t.metric: t for t in (
+    Threshold("flips_off_edge", "<=", 0,
+              "a sample whose labels (object hit, lights seen) differ between the renderers is only "
+              "rounding if it lies on a label boundary of the native render: one off every boundary "
+              "is a model error (e.g. a shadow ray that misses an object)"),
+    Threshold("edge_max_rel", "<=", 1e-3,
+              "max |native - reference| of a sample on a label boundary (silhouette, shadow edge) whose "
+              "labels agree, over the reference maximum: there the normal changes arbitrarily fast with "
+              "the hit point, so float32 rounding of the hit moves the sample (measured up to 9.2e-5, "
+              "depth_cue; Mitsuba's own llvm and scalar variants differ by 2e-5 at a sphere's top); "
+              "1e-3 is idiff's hardfail level"),
+)}
+
+
+def edge_flip_threshold(samples: int) -> Threshold:
+    """At most ``EDGE_FLIP_SHARE`` of ``samples`` (rounded up: one flip is always allowed)."""
+    allowed = max(1, math.ceil(EDGE_FLIP_SHARE * samples))
+    return Threshold("edge_flips", "<=", allowed,
+                     f"samples within float32 rounding of a silhouette or a shadow boundary fall either "
+                     f"way in two correct renderers; they must be rare: at most {EDGE_FLIP_SHARE:g} of "
+                     f"the {samples} samples, rounded up (measured: 1 in 53 253 for emissive at 97x61, "
+                     f"9 spp)")
+
+
+def thresholds_for(name: str, samples: int | None = None) -> list[Threshold]:
+    """The thresholds of a named comparison: defaults with its overrides.
+
+    With ``samples`` (a label-aware comparison of that many samples), the
+    label checks too.
+    """
     out = []
     for metric, t in DEFAULTS.items():
         if metric in OVERRIDES.get(name, {}):
             value, reason = OVERRIDES[name][metric]
             t = Threshold(metric, t.op, value, f"{reason} (override; default {format_number(t.value)})")
         out.append(t)
+    if samples is not None:
+        out.append(edge_flip_threshold(samples))
+        out.extend(LABEL_CHECKS.values())
     return out
 
 
-def evaluate(metrics: Metrics, thresholds: list[Threshold]) -> list[Check]:
-    """Each threshold checked against the measured metrics."""
-    return [Check(t, float(getattr(metrics, t.metric)), t.holds(float(getattr(metrics, t.metric))))
-            for t in thresholds]
+def evaluate(metrics: Metrics, thresholds: list[Threshold], extra: dict[str, float] | None = None
+             ) -> list[Check]:
+    """Each threshold checked against the measured metrics (and ``extra`` values by name)."""
+    checks = []
+    for t in thresholds:
+        source = extra if extra and t.metric in extra else None
+        measured = float(source[t.metric]) if source else float(getattr(metrics, t.metric))
+        checks.append(Check(t, measured, t.holds(measured)))
+    return checks
+
+
+# --------------------------------------------------------------------------
+# ``phongref check``: an outside renderer's image against a setup
+#
+# An independent renderer traces other rays (its own sample positions, filter
+# and float rounding), so the table above, which allows only float32
+# rounding, would fail every correct one. These thresholds allow what two
+# correct renderers of the same scene differ by (antialiasing, 8-bit
+# quantisation) and no more; each reason gives the measured margins
+# (tests/test_check.py holds the calibration cases).
+
+#: Per-pixel fail level (linear, largest channel) for an independent
+#: renderer: the ``-fail 0.016 -failpercent 1`` of Blender's render
+#: regression tests (blender/blender, tests/python/modules/render_report.py),
+#: which apply it to 8-bit sRGB PNGs; phongref applies it to linear values.
+INDEPENDENT_FAIL = 0.016
+
+#: Pixels within this many pixels of a reference pixel may take its value
+#: (the antialiasing allowance of ``fail_percent_aa``).
+AA_RADIUS = 1
+
+INDEPENDENT: dict[str, Threshold] = {t.metric: t for t in (
+    Threshold("fail_percent_aa", "<=", 1.0,
+              f"share of pixels (%) off by more than {INDEPENDENT_FAIL:g} (linear) beyond the range of the "
+              "reference's 3x3 neighbourhood, at Blender's fail / failpercent levels; the allowance "
+              "absorbs antialiasing at silhouettes and shadow edges (every setup at 1 spp against "
+              "4 spp: <= 0.93 % at 48 px, <= 0.42 % at 64 px, 2.4 % at 64 px without it); a mirrored "
+              "image gives >= 25 %, a missing shadow >= 6 %"),
+    Threshold("bias_percent", "<=", 2.0,
+              "total light against the reference's, worst channel (%): antialiasing moves light "
+              "between neighbouring pixels but does not create it (1 spp against 4 spp: <= 1.45 % at "
+              "48 px, <= 1.31 % at 64 px; a PNG round trip <= 0.65 %); kd or a light 5 % off gives "
+              ">= 2.4 % in every setup but depth_cue (0.43 %: its fog dilutes kd)"),
+    Threshold("flip_mean", "<=", 0.08,
+              "mean FLIP of the display images: antialiasing alone <= 0.042 at 48 px and more; a "
+              "mirrored image >= 0.15, a missing shadow >= 0.087"),
+    Threshold("ssim", ">=", 0.9,
+              "SSIM of the display images, a guard on structure: antialiasing alone >= 0.916 at 48 px "
+              "and more; a mirrored image 0.48-0.93, a missing shadow <= 0.89"),
+    Threshold("delta_e_mean", "<=", 2.0,
+              "mean CIEDE2000 of the display images (1 is just noticeable side by side): antialiasing "
+              "alone <= 1.1 at 48 px and more; a mirrored image >= 3.1, a missing shadow >= 2.8"),
+)}
+
+#: Images smaller than this (smaller side) are checked, with a note: their
+#: antialiasing differences approach the thresholds above.
+INDEPENDENT_MIN_SIDE = 48
+
+__all__ += ["INDEPENDENT_FAIL", "AA_RADIUS", "INDEPENDENT", "INDEPENDENT_MIN_SIDE"]

@@ -195,3 +195,37 @@ def robust_pixel(scene, i: int, j: int, eps: float = 0.05) -> bool:
 
     ref = signature(0, 0)
     return all(signature(di, dj) == ref for di in (-eps, eps) for dj in (-eps, eps))
+
+
+# --- a scene whose centre pixel has a closed form ----------------------------
+
+#: Material of :func:`tilted_light_scene`: ka = 0, so only the light counts.
+TILTED_MATERIAL = {"kd": 0.3, "ks": 0.6, "n": 10.0, "Od": [1.0, 0.5, 0.25], "Os": [1.0, 1.0, 1.0]}
+
+
+def tilted_light_scene(lobe: str, theta_deg: float) -> dict:
+    """A square facing the eye, lit by a directional light θ off its normal.
+
+    The centre pixel of the 9×9 image (1 spp) looks straight down the axis at
+    the origin of the square, so there N = V = +z and L = (sin θ, 0, cos θ):
+    N·L = R·V = cos θ while N·H = cos(θ/2). Returns the scene mapping.
+    """
+    th = math.radians(theta_deg)
+    return {
+        "render": {"width": 9, "height": 9, "spp": 1},
+        "camera": {"origin": [0.0, 0.0, 3.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0},
+        "lights": [{"type": "directional", "direction": [-math.sin(th), 0.0, -math.cos(th)],
+                    "intensity": [1.0, 1.0, 1.0]}],
+        "materials": {"m": {**TILTED_MATERIAL, "lobe": lobe}},
+        "objects": [{"type": "rectangle", "material": "m", "transform": [{"scale": 2.0}]}],
+    }
+
+
+def tilted_light_centre(lobe: str, theta_deg: float) -> tuple[float, float, float]:
+    """The closed form at that centre pixel: ``kd·Od·cos θ + ks·Os·c^n``,
+    ``c = cos θ`` (Phong's R·V) or ``cos(θ/2)`` (Blinn's N·H)."""
+    th = math.radians(theta_deg)
+    m = TILTED_MATERIAL
+    lobe_cos = math.cos(th) if lobe == "phong" else math.cos(th / 2)
+    return tuple(m["kd"] * od * math.cos(th) + m["ks"] * os_ * lobe_cos ** m["n"]
+                 for od, os_ in zip(m["Od"], m["Os"], strict=True))

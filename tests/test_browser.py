@@ -101,3 +101,48 @@ def test_report_screenshot_for_the_readme(browser, report):
     page.set_viewport_size({"width": 1300, "height": 900})
     page.locator("section.row[data-name=phong]").screenshot(path=target)
     page.close()
+
+
+HOSTILE_DESCRIPTION = '<img src=x onerror="window.__pwned = 1"> & </textarea><script>window.__pwned = 2</script>'
+HOSTILE_MATERIAL = 'a.b</pre><script>window.__pwned = 3</script>'
+
+
+def test_hostile_user_scene_is_shown_as_text(browser, tmp_path):
+    """A user's scene (mixed with a setup) with markup in its description, material and file name."""
+    import json
+
+    text = f"""description = {json.dumps(HOSTILE_DESCRIPTION)}
+[render]
+width = 40
+height = 30
+spp = 4
+[camera]
+origin = [0.0, 0.0, 5.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+[[lights]]
+type = "directional"
+direction = [1.0, -1.0, -1.0]
+intensity = [1.0, 1.0, 1.0]
+[materials.{json.dumps(HOSTILE_MATERIAL)}]
+kd = 0.7
+[[objects]]
+type = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = {json.dumps(HOSTILE_MATERIAL)}
+"""
+    scene_file = tmp_path / '"><svg onload=alert(1)>.toml'
+    scene_file.write_text(text)
+    out = tmp_path / "report"
+    page_path, passed = build_report(out, [str(scene_file), "emissive"], galleries=False)
+    assert passed
+    page, errors = open_page(browser, page_path)
+    assert_images_decoded(page)
+    assert page.evaluate("typeof window.__pwned") == "undefined"
+    assert page.locator("script").count() == 1  # only the page's own
+    body = page.locator("body").text_content()  # the scene's TOML is in a closed <details>
+    assert HOSTILE_DESCRIPTION in body and HOSTILE_MATERIAL in body
+    assert page.locator("section.row").count() == 2
+    assert not errors, errors
+    page.close()

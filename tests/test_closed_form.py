@@ -1,10 +1,12 @@
 """Every built-in setup, native image against an independent per-pixel oracle."""
 
+import math
+
 import numpy as np
 import pytest
-from oracle import pixel_ray, robust_pixel, shade_ray
+from oracle import pixel_ray, robust_pixel, shade_ray, tilted_light_centre, tilted_light_scene
 
-from phongref import setups
+from phongref import models, parse_scene, setups
 from phongref.native import render
 
 RTOL = 1e-5
@@ -50,3 +52,24 @@ def test_oracle_reaches_highlights():
     # The green channel of the red plastic is almost all highlight here.
     assert expected[1] > scene.ambient[1] * mat.ka * mat.Od[1] + 0.3
     np.testing.assert_allclose(image[i, j], expected, rtol=RTOL)
+
+
+@pytest.mark.parametrize("theta", [30.0, 60.0, 80.0])
+def test_lobe_cosines_closed_form(theta):
+    """With V = N: R·V = cos θ, N·H = cos(θ/2) (H bisects the angle θ between L and V)."""
+    c = math.cos(math.radians(theta))
+    assert float(models.reflect_dot_view(c, 1.0, c)) == pytest.approx(c, rel=1e-12)
+    assert float(models.halfway_dot_normal(c, 1.0, c)) == pytest.approx(math.cos(math.radians(theta / 2)),
+                                                                          rel=1e-12)
+
+
+@pytest.mark.parametrize("lobe", ["blinn", "phong"])
+def test_blinn_uses_the_halfway_vector(lobe):
+    """Light 60° off the normal, viewer on it: Blinn's highlight is ks·cos(30°)^n = 0.142,
+    Phong's ks·cos(60°)^n = 0.00059; the renders must give each its own."""
+    scene = parse_scene(tilted_light_scene(lobe, 60.0), f"<tilted light, {lobe}>")
+    got = render(scene)[4, 4].astype(np.float64)
+    expected = np.array(tilted_light_centre(lobe, 60.0))
+    other = np.array(tilted_light_centre("phong" if lobe == "blinn" else "blinn", 60.0))
+    assert np.abs(expected - other).min() > 0.1  # the two lobes really differ here
+    np.testing.assert_allclose(got, expected, rtol=1e-6)

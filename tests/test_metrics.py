@@ -1,6 +1,7 @@
 """Metrics on pairs of images whose answer is known in closed form."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from phongref.metrics import (
     psnr,
     ssim,
 )
-from phongref.thresholds import DEFAULTS, OVERRIDES, Threshold, evaluate, thresholds_for
+from phongref.thresholds import DEFAULTS, OVERRIDES, Check, Threshold, evaluate, thresholds_for
 
 
 @pytest.fixture
@@ -94,16 +95,60 @@ def test_thresholds_table():
     for metric in ("max_rel", "fail_percent", "max_abs", "ssim", "psnr", "delta_e_mean",
                    "delta_e_p99", "flip_mean"):
         assert metric in DEFAULTS and DEFAULTS[metric].reason
+
+
+def test_overrides_name_real_comparisons():
+    """An override for a name no comparison uses (a typo, a renamed setup) would silently do nothing."""
+    from phongref import setups
+    from phongref.gallery import FIGURES, figure_spheres
+
+    names = set(setups.names()) | {s.name for key in FIGURES for s in figure_spheres(key, 8, 1)}
     for name, over in OVERRIDES.items():
-        for metric, (value, reason) in over.items():
-            t = next(t for t in thresholds_for(name) if t.metric == metric)
-            assert t.value == value and reason in t.reason and "override" in t.reason
+        assert name in names, f"override for {name!r}, which is no setup or gallery sphere"
+        assert set(over) <= set(DEFAULTS), name
+
+
+def test_an_override_replaces_only_its_metric():
+    """The specular n = 200 spheres get max_rel 4e-5; every other metric keeps its default."""
+    expected = {"max_rel": 1e-5, "fail_percent": 0.1, "max_abs": 1e-3, "ssim": 0.9999, "psnr": 80.0,
+                "delta_e_mean": 0.01, "delta_e_p99": 0.05, "flip_mean": 1e-3}
+    plain = {t.metric: t.value for t in thresholds_for("phong")}
+    assert plain == expected
+    special = {t.metric: t for t in thresholds_for("specular_n200_ks0.5")}
+    assert {m: t.value for m, t in special.items()} == expected | {"max_rel": 4e-5}
+    assert "(override; default 1.000e-05)" in special["max_rel"].reason
+    assert "override" not in special["ssim"].reason
+
+
+def printed_bound(check):
+    """The number a failing check's message names as the threshold that would pass."""
+    return float(re.search(r"would pass at [<>]= (\S+)\)", check.describe()).group(1))
 
 
 def test_failure_names_the_threshold_that_would_pass(image):
     m, _ = compute_metrics(image, image + 0.01, fail=1e-5, hardfail=1e-3)
+    # Closed forms: a constant offset of 0.01 gives PSNR 40 dB and max_abs 0.01,
+    # up to float64 rounding on either side.
+    assert m.psnr == pytest.approx(40.0, rel=1e-12) and m.max_abs == pytest.approx(0.01, rel=1e-12)
     checks = evaluate(m, [Threshold("psnr", ">=", 80.0, "r"), Threshold("max_abs", "<=", 1e-3, "r")])
     assert [c.passed for c in checks] == [False, False]
-    assert checks[0].would_pass_at == pytest.approx(40.0)
-    assert "would pass at >= 40" in checks[0].describe()
-    assert "would pass at <= 0.01" in checks[1].describe()
+    for c, lo, hi in ((checks[0], 39.9999, 40.0), (checks[1], 0.01, 0.0100001)):
+        # Within one printed digit of the closed form, and a threshold there really passes.
+        assert lo <= c.would_pass_at <= hi, c.describe()
+        assert printed_bound(c) == c.would_pass_at
+        assert Threshold(c.threshold.metric, c.threshold.op, printed_bound(c), "").holds(c.measured)
+
+
+@pytest.mark.parametrize("op, measured, printed", [
+    ("<=", 0.0123456789, 0.0123457),
+    (">=", 0.0123456789, 0.0123456),  # 6-digit rounding would give 0.0123457, which fails
+    ("<=", 0.010000000000000009, 0.0100001),  # would give 0.01, which fails
+    ("<=", 0.01, 0.01),
+    (">=", 39.99999999999999, 39.9999),  # would give 40, which fails
+    ("<=", 1.234561e-7, 1.235e-7),  # the scientific form keeps 4 digits
+    (">=", 1.234561e-7, 1.234e-7),
+])
+def test_would_pass_at_is_rounded_outward(op, measured, printed):
+    c = Check(Threshold("m", op, 1e9 if op == ">=" else -1e9, "r"), measured, False)
+    assert c.would_pass_at == printed
+    assert printed_bound(c) == printed

@@ -8,6 +8,7 @@ import warnings
 
 import numpy as np
 import pytest
+from oracle import pixel_ray, shade_ray, tilted_light_centre, tilted_light_scene
 
 from phongref import parse_scene, setups
 from phongref.mitsuba import variant as mv
@@ -36,6 +37,8 @@ def test_native_equals_mitsuba(name, variant, spp):
     native = render(scene)
     mitsuba = render_mitsuba(scene, variant=available(variant))
     assert mitsuba.shape == native.shape == (scene.render.height, scene.render.width, 3)
+    # Two black images would agree too: every setup lights a good share of its pixels.
+    assert native.max() > 0.5 and (native.max(axis=-1) > 0).mean() > 0.25
     err = max_rel_error(native, mitsuba)
     assert err <= 1e-5, f"{name} {variant} spp={spp}: max |native - mitsuba| = {err:.3e} of the maximum"
 
@@ -53,6 +56,7 @@ def test_xml_export_renders_like_the_dict(tmp_path):
         write_xml(path, translate(scene))
         variant = set_variant(None)
         loaded = np.array(mi.render(mi.load_file(str(path)), spp=4, seed=0))
+        assert loaded.max() > 0.5, f"{name}: the scene loaded from XML renders black"
         if variant == mv.FAST_VARIANT:  # bit for bit
             np.testing.assert_array_equal(loaded, render_mitsuba(scene))
         else:  # scalar_rgb's XML loader rounds a rectangle's transform 1 ulp apart
@@ -177,13 +181,40 @@ def test_forced_variant(monkeypatch):
         mv.choose_variant.cache_clear()
 
 
-def test_doctor_reports(capsys):
+def doctor_lines(capsys):
     from phongref.cli import main
 
-    assert main(["doctor"]) == 0
-    out = capsys.readouterr().out
-    for word in ("mitsuba", "drjit", "libLLVM", "variant"):
-        assert word in out
+    mv.probe_variant.cache_clear()  # probe again, under this environment
+    try:
+        assert main(["doctor"]) == 0
+    finally:
+        mv.probe_variant.cache_clear()
+    return capsys.readouterr().out.splitlines()
+
+
+def test_doctor_reports_a_refused_llvm(tmp_path, monkeypatch, capsys):
+    bogus = tmp_path / "libLLVM.so"
+    bogus.write_text("this is not a shared library\n")
+    monkeypatch.setenv("DRJIT_LIBLLVM_PATH", str(bogus))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv(mv.ENV_VARIANT, raising=False)
+    lines = doctor_lines(capsys)
+    assert f"libLLVM       {bogus}" in lines and f"DRJIT_LIBLLVM_PATH={bogus}" in lines
+    (fast,) = [ln for ln in lines if ln.startswith(mv.FAST_VARIANT)]
+    assert fast.split(None, 1)[1].startswith("refused: the llvm_ad_rgb probe"), fast
+    assert "variant       scalar_rgb" in lines
+    assert any(ln.startswith("hint") and "libllvm19" in ln for ln in lines)
+    assert not any("(forced)" in ln for ln in lines)
+
+
+def test_doctor_reports_a_forced_variant(monkeypatch, capsys):
+    monkeypatch.setenv(mv.ENV_VARIANT, "scalar_rgb")
+    lines = doctor_lines(capsys)
+    assert f"{mv.ENV_VARIANT}=scalar_rgb (forced)" in lines
+    assert "variant       scalar_rgb" in lines
+    # Forced, not refused: no advice to install a libLLVM unless the probe failed.
+    fast = next(ln for ln in lines if ln.startswith(mv.FAST_VARIANT))
+    assert any(ln.startswith("hint") for ln in lines) == ("refused" in fast)
 
 
 # --- cross-checks against Mitsuba's own plugins only -------------------------
@@ -296,6 +327,17 @@ def test_rectangles_are_two_sided_in_both(variant):
     assert max_rel_error(native_front, render_mitsuba(back, variant=available(variant))) <= 1e-5
 
 
+@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("lobe", ["blinn", "phong"])
+def test_mitsuba_blinn_uses_the_halfway_vector(lobe, variant):
+    """Mitsuba's classic_phong at a pixel where N·H = cos 30° but R·V = cos 60°."""
+    from phongref.mitsuba import render_mitsuba
+
+    scene = parse_scene(tilted_light_scene(lobe, 60.0), f"<tilted light, {lobe}>")
+    got = render_mitsuba(scene, variant=available(variant))[4, 4].astype(np.float64)
+    np.testing.assert_allclose(got, tilted_light_centre(lobe, 60.0), rtol=1e-5)
+
+
 def test_uv_matches_mitsuba():
     """The hit buffer's uv follows Mitsuba's parameterisation of spheres and rectangles."""
     import mitsuba as mi
@@ -341,8 +383,10 @@ def test_random_scenes_agree():
                                                         st.tuples(st.floats(0.1, 2), unit, unit).map(list))}),
         st.fixed_dictionaries({"type": st.just("directional"), "intensity": rgb,
                                "direction": st.tuples(st.floats(-1, 1), st.floats(-1, -0.2), st.floats(-1, 1)).map(list)}))
-    material = st.fixed_dictionaries({"ki": rgb, "ka": unit, "kd": unit, "ks": unit, "n": st.floats(1.0, 100.0),
-                                      "Od": rgb, "Os": rgb, "lobe": st.sampled_from(["phong", "blinn"])})
+    some = st.floats(0.1, 1.0)  # ambient light always reaches the eye
+    material = st.fixed_dictionaries({"ki": rgb, "ka": some, "kd": unit, "ks": unit, "n": st.floats(1.0, 100.0),
+                                      "Od": st.tuples(some, some, some).map(list), "Os": rgb,
+                                      "lobe": st.sampled_from(["phong", "blinn"])})
 
     @settings(max_examples=30, deadline=None, derandomize=True, database=None)
     @given(st.lists(light, min_size=1, max_size=3), material, material)
@@ -357,7 +401,13 @@ def test_random_scenes_agree():
                                        {"translate": [0.0, -1.0, 0.0]}]}],
         })
         native, mitsuba = render(scene), render_mitsuba(scene)
-        if native.max() > 0:
-            assert max_rel_error(native, mitsuba) <= 1e-5
+        # ka, Od >= 0.1 under ambient 0.3: every pixel on the sphere is lit, so
+        # neither image can be black; its centre pixel has the oracle's value.
+        expected = np.array(shade_ray(scene, *pixel_ray(scene, 15.5, 20.5)))
+        assert expected.min() >= 0.3 * 0.1 * 0.1 * (1 - 1e-9)
+        atol = 1e-5 * max(float(native.max()), 1e-3)
+        np.testing.assert_allclose(native[15, 20], expected, rtol=2e-5, atol=atol)
+        np.testing.assert_allclose(mitsuba[15, 20], expected, rtol=2e-5, atol=atol)
+        assert max_rel_error(native, mitsuba) <= 1e-5
 
     check()

@@ -1,10 +1,10 @@
 """Property tests of the models and the native renderer (hypothesis)."""
 
-import dataclasses
-
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracle import nearest, pixel_ray
 
 from phongref import models, parse_scene
 from phongref.native import render
@@ -62,9 +62,9 @@ def test_no_negative_output(lights, mat, shadows):
 
 @given(rgb.map(np.array), coef, rgb.map(np.array), st.floats(-1.0, 0.0), cosine, st.floats(0.5, 200))
 def test_no_diffuse_or_specular_facing_away(Ip, k, colour, N_dot_L, R_dot_V, n):
+    # Any lobe cosine: R·V (Phong) and N·H (Blinn) both go through phong_specular.
     assert (models.lambert_diffuse(Ip, k, colour, N_dot_L) == 0).all()
     assert (models.phong_specular(Ip, k, colour, R_dot_V, n, N_dot_L) == 0).all()
-    assert (models.blinn_specular(Ip, k, colour, R_dot_V, n, N_dot_L) == 0).all()
 
 
 def test_unlit_hemisphere_is_ambient_only():
@@ -79,17 +79,23 @@ def test_unlit_hemisphere_is_ambient_only():
         "objects": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}],
     })
     image = render(scene)
-    hit = image.max(axis=-1) > 0
-    assert hit.sum() > 100
-    np.testing.assert_allclose(image[hit], np.broadcast_to([0.4, 0.2, 0.1], image[hit].shape), rtol=1e-6)
+    # Which pixels see the sphere, from the oracle's own rays (not from the image,
+    # which would hide a sphere pixel rendered black).
+    hit = np.array([[nearest(scene, *pixel_ray(scene, i + 0.5, j + 0.5)) is not None for j in range(24)]
+                    for i in range(24)])
+    assert 200 < hit.sum() < 300  # a disc of radius ~9.1 pixels: ~262
+    expected = np.where(hit[..., None], [0.4, 0.2, 0.1], 0.0)  # Ia·ka·Od, and the black background
+    np.testing.assert_allclose(image, expected, rtol=1e-6, atol=0)
 
 
 @given(st.floats(0.0, 1e4), st.floats(0.0, 10), st.floats(0.0, 10), st.floats(0.0, 10))
 def test_foley_fatt_at_most_one(d, c1, c2, c3):
-    if c1 + c2 * d + c3 * d * d == 0:
-        return
-    f = models.fatt_foley(d, c1, c2, c3)
+    """fatt = min(1/(c1 + c2·d + c3·d²), 1), in (0, 1]; a zero polynomial (1/0) clamps to 1."""
+    f = float(models.fatt_foley(d, c1, c2, c3))
+    poly = c1 + c2 * d + c3 * d * d
+    expected = 1.0 if poly <= 1 else 1 / poly
     assert 0 < f <= 1
+    assert f == pytest.approx(expected, rel=1e-12)
 
 
 @settings(max_examples=25, deadline=None)
@@ -128,7 +134,18 @@ def test_band_and_thread_split_do_not_change_the_image(monkeypatch):
 
 
 def test_models_broadcast_over_any_shape():
+    """A (4, 5) grid of cosines and kd against one Od: each element is Ip·kd·Od·max(N·L, 0)."""
     Ip = np.ones((4, 5, 3))
-    out = models.lambert_diffuse(Ip, np.full((4, 5), 0.5), [1.0, 0.5, 0.25], np.linspace(-1, 1, 20).reshape(4, 5))
+    kd = np.arange(20).reshape(4, 5) / 20
+    cosines = np.linspace(-1, 1, 20).reshape(4, 5)
+    Od = [1.0, 0.5, 0.25]
+    out = models.lambert_diffuse(Ip, kd, Od, cosines)
     assert out.shape == (4, 5, 3)
-    assert dataclasses.is_dataclass(sphere_scene([], {"kd": 1.0}))
+    for i in range(4):
+        for j in range(5):
+            # Element by element in plain Python: no broadcasting to get wrong.
+            c, k = float(cosines[i, j]), float(kd[i, j])
+            expected = [k * od * max(c, 0.0) for od in Od]
+            assert out[i, j].tolist() == pytest.approx(expected, rel=1e-12, abs=0), (i, j)
+    assert out[3, 4].tolist() == pytest.approx([0.95, 0.475, 0.2375])  # cos = 1, kd = 19/20
+    assert not out[:2].any()  # the first 10 cosines are negative: no light

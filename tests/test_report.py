@@ -45,8 +45,11 @@ def test_compare_reports_a_failure_and_exits_1(broken_reference, capsys):
     assert rc == 1 and data["passed"] is False and data["against"] == "reference"
     (res,) = data["results"]
     failing = {c["metric"]: c for c in res["checks"] if not c["passed"]}
-    assert failing["max_rel"]["would_pass_at"] == pytest.approx(res["metrics"]["max_rel"])
+    # Against a reference 1.01× too bright, the worst error is 0.01 of the
+    # brightest pixel, over a maximum 1.01× too high: max_rel = 0.01/1.01.
+    assert res["metrics"]["max_rel"] == pytest.approx(0.01 / 1.01, rel=1e-3)
     assert failing["max_rel"]["measured"] > failing["max_rel"]["threshold"]
+    assert failing["max_rel"]["measured"] <= failing["max_rel"]["would_pass_at"] <= 0.01 / 1.01 * 1.001
 
 
 def test_compare_against_fresh_mitsuba_json(capsys):
@@ -57,7 +60,7 @@ def test_compare_against_fresh_mitsuba_json(capsys):
 
 def test_compare_input_errors_exit_2(tmp_path, monkeypatch, capsys):
     rc, _, err = run(["compare", "no_such_setup"], capsys)
-    assert rc == 2 and "no built-in setup" in err
+    assert rc == 2 and "neither a built-in setup nor a scene file" in err
     monkeypatch.setenv(references.ENV_DIR, str(tmp_path))
     rc, _, err = run(["compare", "phong"], capsys)
     assert rc == 2 and "no stored reference image" in err and len(err.strip().splitlines()) == 1
@@ -158,6 +161,22 @@ def test_gallery_usage_errors(argv, words, tmp_path, capsys):
     assert not (tmp_path / "g" / "index.html").exists()
 
 
-def test_native_image_matches_reference_file_exactly_shaped():
-    img = references.load_reference_image("phong")
-    assert img.dtype == np.float32 and img.shape == (128, 128, 3)
+def test_native_image_matches_reference_file():
+    """The stored Mitsuba image of phong: its size, the oracle's value at the highlight, the native render."""
+    from oracle import pixel_ray, shade_ray
+
+    from phongref.native import render
+
+    scene = setups.load("phong")
+    ref = references.load_reference_image("phong")
+    assert ref.dtype == np.float32 and ref.shape == (scene.render.height, scene.render.width, 3)
+    # The brightest pixel, by the independent oracle: the mean of its k×k stratum centres.
+    i, j = np.unravel_index(ref.max(axis=-1).argmax(), ref.shape[:2])
+    k = scene.render.strata
+    offsets = [(a + 0.5) / k for a in range(k)]
+    expected = np.mean([shade_ray(scene, *pixel_ray(scene, i + b, j + a)) for b in offsets for a in offsets],
+                       axis=0)
+    assert expected.max() > 0.8  # inside the highlight: not black, not ambient only
+    np.testing.assert_allclose(ref[i, j], expected, rtol=1e-5)
+    native = render(scene)
+    assert np.abs(native - ref).max() <= 1e-5 * ref.max()

@@ -19,7 +19,16 @@ def _version(pkg: str) -> str:
 
 
 def report() -> str:
-    """A few lines: variant in use, versions, libLLVM, refusals."""
+    """A few lines: variant in use, versions, libLLVM, refusals.
+
+    Raises
+    ------
+    RenderError
+        When ``PHONGREF_MITSUBA_VARIANT`` forces a variant that every render
+        would refuse (unknown, or an LLVM variant that cannot render here).
+    """
+    if os.environ.get(v.ENV_VARIANT, "").strip():
+        v.choose_variant()  # refuses a bad forced variant as a render would
     lines = [f"python        {platform.python_version()} ({platform.machine()}, {os.cpu_count()} CPUs)",
              f"mitsuba       {_version('mitsuba')}",
              f"drjit         {_version('drjit')}"]
@@ -31,7 +40,7 @@ def report() -> str:
         lines.append(f"DRJIT_LIBLLVM_PATH={os.environ['DRJIT_LIBLLVM_PATH']}")
     refused = v.probe_variant(v.FAST_VARIANT)
     lines.append(f"{v.FAST_VARIANT:<13} {'renders' if refused is None else 'refused: ' + refused}")
-    forced = os.environ.get(v.ENV_VARIANT)
+    forced = os.environ.get(v.ENV_VARIANT, "").strip()
     if forced:
         lines.append(f"{v.ENV_VARIANT}={forced} (forced)")
         chosen = forced

@@ -8,10 +8,12 @@ import sys
 import numpy as np
 
 from phongref.errors import RenderError
+from phongref.film import SampleImage
+from phongref.memory import mitsuba_render_bytes, require_memory
 from phongref.mitsuba.variant import FAST_VARIANT, choose_variant, in_probe, probe_variant
 from phongref.scene import Scene
 
-__all__ = ["set_variant", "render_mitsuba", "load_mitsuba_scene"]
+__all__ = ["set_variant", "render_mitsuba", "render_mitsuba_samples", "load_mitsuba_scene"]
 
 
 def _import_mitsuba():
@@ -69,6 +71,38 @@ def render_mitsuba(scene: Scene, variant: str | None = None, seed: int = 0) -> n
     The variant defaults to the one :func:`~phongref.mitsuba.variant.choose_variant`
     picks (llvm_ad_rgb where it works, else scalar_rgb).
     """
+    r = scene.render
+    require_memory(mitsuba_render_bytes(r.width, r.height, r.spp),
+                   f"a Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
     ms = load_mitsuba_scene(scene, variant)
     image = _import_mitsuba().render(ms, seed=seed, spp=scene.render.spp)
     return np.array(image, dtype=np.float32)
+
+
+def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int = 0) -> SampleImage:
+    """Render ``scene`` with Mitsuba sample by sample, with each sample's labels.
+
+    Mitsuba renders a k-times larger image at 1 spp, one ray through each
+    pixel centre: exactly the stratum centres of ``scene`` (see
+    :mod:`phongref.film`). The ``classic`` integrator returns the labels as
+    AOVs, computed from Mitsuba's own intersection and shadow rays.
+    """
+    from phongref.mitsuba.translate import to_mitsuba_dict, translate
+
+    r = scene.render
+    require_memory(mitsuba_render_bytes(r.width * r.strata, r.height * r.strata, 1, 1 + len(scene.lights)),
+                   f"a sample-by-sample Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
+    set_variant(variant)
+    mi = _import_mitsuba()
+    k = scene.render.strata
+    tree = translate(scene)
+    tree["integrator"]["label_lights"] = len(scene.lights)
+    film = tree["sensor"]["film"]
+    film["width"], film["height"] = scene.render.width * k, scene.render.height * k
+    tree["sensor"]["sampler"]["sample_count"] = 1
+    # optimize=False: Mitsuba would merge rectangles sharing a BSDF into one shape,
+    # and the labels need each object apart.
+    ms = mi.load_dict(to_mitsuba_dict(tree), optimize=False)
+    out = np.array(mi.render(ms, seed=seed, spp=1), dtype=np.float32)
+    labels = np.rint(out[..., 3:]).astype(np.int32)
+    return SampleImage(np.ascontiguousarray(out[..., :3]), labels, k)

@@ -66,9 +66,30 @@ class Ref:
     id: str
 
 
+_ID_SAFE = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_")
+
+
 def material_id(name: str) -> str:
-    """Mitsuba id of a phongref material."""
-    return f"mat_{name}"
+    """Mitsuba id of a phongref material: safe for Mitsuba's parser and unique.
+
+    Mitsuba refuses ids holding ``.`` (and XML ids cannot hold every
+    character), while a TOML material may be called anything. A name of
+    letters, digits and ``_`` only keeps its id ``mat_NAME``; any other name
+    becomes ``matx_`` followed by the name with ``_`` doubled and every other
+    character outside ``[A-Za-z0-9_]`` written ``_<hex code>_``. The two
+    prefixes differ at their fourth character and each encoding is
+    reversible, so two names never share an id.
+
+    Examples
+    --------
+    >>> material_id("glow_red"), material_id("a.b"), material_id("a_b c"), material_id("ü")
+    ('mat_glow_red', 'matx_a_2e_b', 'matx_a__b_20_c', 'matx__fc_')
+    """
+    if name and set(name) <= _ID_SAFE:
+        return f"mat_{name}"
+    escaped = "".join(ch if ch in _ID_SAFE and ch != "_" else "__" if ch == "_" else f"_{ord(ch):x}_"
+                      for ch in name)
+    return f"matx_{escaped}"
 
 
 def light_id(index: int) -> str:

@@ -1,10 +1,11 @@
 """Choosing a Mitsuba variant without ever crashing the caller.
 
 The LLVM variants need a working libLLVM; with the wrong one drjit aborts
-the whole process (see DESIGN.md). So the fast variant is first tried in a
-subprocess that renders a tiny scene with phongref's plugins; only if that
-succeeds is it used here. Otherwise phongref falls back to ``scalar_rgb`` with
-one warning that says why. ``PHONGREF_MITSUBA_VARIANT`` forces a variant.
+the whole process (docs/design.md, "Mitsuba variant: probe and fallback").
+So the fast variant is first tried in a subprocess that renders a tiny scene
+with phongref's plugins; only if that succeeds is it used here. Otherwise
+phongref falls back to ``scalar_rgb`` with one warning that says why.
+``PHONGREF_MITSUBA_VARIANT`` forces a variant.
 
 Probe results are cached per process, and on disk keyed by everything that
 decides the outcome (versions, ``DRJIT_LIBLLVM_PATH``, the libLLVM files
@@ -84,11 +85,25 @@ def _cache_file() -> Path:
     return Path(root) / "phongref" / "variant-probe.json"
 
 
+def _valid_entry(entry: object) -> bool:
+    return (isinstance(entry, dict) and isinstance(entry.get("variant"), str)
+            and (entry.get("refused") is None or isinstance(entry.get("refused"), str)))
+
+
 def _read_cache() -> dict:
+    """The probe cache, ``{key: {"variant": str, "refused": str | None}}``.
+
+    Anything else (not JSON, JSON of another shape, a bad entry) counts as
+    absent: a damaged cache costs one probe and is rewritten after it, never
+    breaks a command.
+    """
     try:
-        return json.loads(_cache_file().read_text())
-    except (OSError, ValueError):
+        data = json.loads(_cache_file().read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
         return {}
+    if not isinstance(data, dict):
+        return {}
+    return {k: v for k, v in data.items() if isinstance(k, str) and _valid_entry(v)}
 
 
 def _write_cache(data: dict) -> None:

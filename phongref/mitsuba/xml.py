@@ -18,14 +18,14 @@ from phongref.mitsuba.translate import LookAt, Point, Ref, Rgb, Steps, Vector
 
 __all__ = ["to_xml", "write_xml"]
 
+# Only what :func:`~phongref.mitsuba.translate.translate` produces: an unknown
+# plugin is an error (below), never a guessed tag.
 #: Tag of a plugin by the key that holds it inside its parent.
 _TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
-               "sampler": "sampler", "rfilter": "rfilter", "bsdf": "bsdf", "emitter": "emitter"}
+               "sampler": "sampler", "rfilter": "rfilter"}
 #: Tag of a top-level plugin by its type.
-_TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "area": "emitter",
-                "constant": "emitter", "sphere": "shape", "rectangle": "shape",
-                "disk": "shape", "ply": "shape", "obj": "shape",
-                "classic_phong": "bsdf", "diffuse": "bsdf"}
+_TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "sphere": "shape", "rectangle": "shape",
+                "classic_phong": "bsdf"}
 
 
 def _num(x: float) -> str:

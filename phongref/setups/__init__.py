@@ -8,7 +8,7 @@ from pathlib import Path
 from phongref.errors import SceneError
 from phongref.scene import Scene, load_scene
 
-__all__ = ["names", "path", "load", "resolve"]
+__all__ = ["names", "path", "load", "resolve", "resolve_all", "is_setup"]
 
 _ORDER = (
     "emissive", "ambient", "diffuse", "diffuse_ambient",
@@ -43,3 +43,28 @@ def resolve(name_or_file: str) -> tuple[str, Scene]:
         return p.stem, load_scene(p)
     raise SceneError(name_or_file, "<setup>",
                      "neither a built-in setup nor a scene file (see 'phongref list')")
+
+
+def is_setup(name_or_file: str) -> bool:
+    """Whether ``name_or_file`` names a built-in setup (not a scene file)."""
+    return name_or_file in _ORDER
+
+
+def resolve_all(items: list[str]) -> list[tuple[str, Scene]]:
+    """Setup names and scene files, mixed → ``(name, scene)`` pairs with unique names.
+
+    No items means every built-in setup. A file is named by its stem; a name
+    already taken gets ``-2``, ``-3``, … so that a report row or an output
+    file never stands for two scenes.
+    """
+    out: list[tuple[str, Scene]] = []
+    taken: set[str] = set()
+    for item in items or names():
+        name, scene = resolve(item)
+        unique, n = name, 1
+        while unique in taken:
+            n += 1
+            unique = f"{name}-{n}"
+        taken.add(unique)
+        out.append((unique, scene))
+    return out

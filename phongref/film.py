@@ -1,0 +1,82 @@
+"""The film: per-sample renders, their labels, and the box filter that makes pixels.
+
+A render kept sample by sample lays its samples out on the *sample grid*:
+with k×k strata per pixel, sample ``(i·k + b, j·k + a)`` is stratum
+``(b, a)`` of pixel ``(i, j)``. Its position on the film is then the centre
+of that grid cell, ``((j·k + a + ½)/(k·W), (i·k + b + ½)/(k·H))`` — the same
+point as the stratum centre ``(j + (a + ½)/k)/W`` — so a renderer that
+traces one ray through each pixel centre of a k-times larger image traces
+exactly these samples (that is how the Mitsuba side produces them).
+
+Next to each sample's radiance the film keeps its *labels*: the discrete
+facts that decide the sample's value (which object the camera ray hit, and
+which lights reach it). Two correct renderers can disagree on such a fact
+for a sample within float32 rounding of a silhouette or a shadow boundary;
+the label-aware comparison (:mod:`phongref.compare`) tells those samples
+apart from real differences.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SampleImage", "box_filter", "label_boundary", "NO_OBJECT"]
+
+#: The object label of a sample whose camera ray hit nothing.
+NO_OBJECT = -1
+
+
+def box_filter(samples: np.ndarray, k: int) -> np.ndarray:
+    """Pixels as the mean of their k×k samples, ``(H·k, W·k, C)`` → ``(H, W, C)``."""
+    hk, wk, c = samples.shape
+    blocks = samples.reshape(hk // k, k, wk // k, k, c)
+    # Sum in float64 and round once: the mean does not depend on summation order.
+    return (blocks.sum(axis=(1, 3), dtype=np.float64) / (k * k)).astype(samples.dtype)
+
+
+def label_boundary(labels: np.ndarray) -> np.ndarray:
+    """Samples with a neighbour (of 8) whose labels differ, ``(H, W, L)`` → ``(H, W)`` bool."""
+    h, w = labels.shape[:2]
+    padded = np.pad(labels, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    edge = np.zeros((h, w), dtype=bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                other = padded[1 + di:1 + di + h, 1 + dj:1 + dj + w]
+                edge |= (other != labels).any(axis=-1)
+    return edge
+
+
+@dataclass
+class SampleImage:
+    """A render kept sample by sample, with the labels that decide each sample.
+
+    Attributes
+    ----------
+    samples
+        Linear RGB radiance of every sample on the sample grid,
+        ``(H·k, W·k, 3)`` float32.
+    labels
+        ``(H·k, W·k, 1 + L)`` int32: the index of the object the camera ray
+        hit (:data:`NO_OBJECT` for none), then for each of the scene's L
+        lights 1 where it lights the sample (N·L > 0 and, with shadows, the
+        shadow ray reaches it), else 0.
+    k
+        Strata per pixel side (spp = k²).
+    """
+
+    samples: np.ndarray
+    labels: np.ndarray
+    k: int
+
+    @property
+    def image(self) -> np.ndarray:
+        """The pixels: box filter of the samples, ``(H, W, 3)``."""
+        return box_filter(self.samples, self.k)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """The image's (height, width) in pixels."""
+        return self.samples.shape[0] // self.k, self.samples.shape[1] // self.k

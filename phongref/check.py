@@ -23,8 +23,6 @@ Two measures are phongref's own:
 from __future__ import annotations
 
 import math
-import struct
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,8 +46,9 @@ __all__ = ["LoadedImage", "CheckMetrics", "CheckResult", "Reference", "Region", 
 
 #: Smallest image side accepted (SSIM's 7×7 window and the region search need room).
 MIN_SIDE = 16
+#: Memory a check needs per pixel of the image (see _read_png).
+CHECK_BYTES_PER_PIXEL = 800
 
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 # --------------------------------------------------------------------------
@@ -86,8 +85,10 @@ def read_image(path: str | Path) -> LoadedImage:
     path = Path(path)
     if path.is_dir():
         raise PhongrefError(f"{path}: a directory, not an image file")
-    if not path.is_file():
+    if not path.exists():
         raise PhongrefError(f"{path}: no such image file")
+    if not path.is_file():
+        raise PhongrefError(f"{path}: not a regular file (a device, FIFO or socket); give an image file")
     suffix = path.suffix.lower()
     if suffix == ".exr":
         loaded = _read_exr(path)
@@ -106,7 +107,7 @@ def read_image(path: str | Path) -> LoadedImage:
 def _read_exr(path: Path) -> LoadedImage:
     import OpenEXR
 
-    from phongref.image import read_exr
+    from phongref.image import read_exr, silenced_stderr
 
     notes: list[str] = []
     try:
@@ -114,8 +115,10 @@ def _read_exr(path: Path) -> LoadedImage:
     except PhongrefError as not_rgb:
         # read_exr takes RGB only: look at what the file holds instead.
         try:
-            with OpenEXR.File(str(path)) as f:
+            with silenced_stderr(), OpenEXR.File(str(path)) as f:
                 channels = f.channels()
+                if "RGB" in channels:  # RGB is there: read_exr's reason stands
+                    raise not_rgb
                 if "RGBA" in channels:
                     image = np.asarray(channels["RGBA"].pixels, dtype=np.float32)[..., :3]
                 else:
@@ -149,121 +152,45 @@ def _pixels(mask: np.ndarray) -> str:
     return "1 pixel holds" if n == 1 else f"{n} pixels hold"
 
 
-def _png_chunks(path: Path, data: bytes) -> list[tuple[bytes, bytes]]:
-    """The (type, body) chunks of a PNG file, CRCs checked."""
-    chunks, pos = [], 8
-    while pos + 12 <= len(data):
-        (length,) = struct.unpack(">I", data[pos:pos + 4])
-        kind = data[pos + 4:pos + 8]
-        body = data[pos + 8:pos + 8 + length]
-        crc = data[pos + 8 + length:pos + 12 + length]
-        if len(body) != length or len(crc) != 4:
-            raise PhongrefError(f"{path}: truncated PNG file (chunk {kind!r})")
-        if zlib.crc32(kind + body) != struct.unpack(">I", crc)[0]:
-            raise PhongrefError(f"{path}: corrupt PNG file (bad CRC in chunk {kind.decode('latin-1')})")
-        chunks.append((kind, body))
-        pos += 12 + length
-        if kind == b"IEND":
-            break
-    return chunks
-
-
 def _read_png(path: Path) -> LoadedImage:
-    import colour
+    """An 8- or 16-bit RGB(A) or palette PNG, sRGB-decoded, through pypng.
 
-    data = path.read_bytes()
-    if data[:8] != _PNG_SIGNATURE:
-        raise PhongrefError(f"{path}: not a PNG file")
-    if len(data) < 33 or data[12:16] != b"IHDR":
-        raise PhongrefError(f"{path}: not a readable PNG image (no IHDR header)")
-    width, height, depth, colour_type, _, _, interlace = struct.unpack(">IIBBBBB", data[16:29])
-    if colour_type in (0, 4):
+    pypng reads the header before any pixel, so the size is checked (and the
+    memory asked for) before a small file that claims a huge image is
+    decoded. Pillow would hold 16-bit colour at 8 bits only.
+    """
+    import colour
+    import png
+
+    from phongref.memory import require_memory
+    from phongref.scene import MAX_SIZE
+
+    try:
+        width, height, rows, info = png.Reader(filename=str(path)).asDirect()
+    except Exception as exc:  # png.Error and its subclasses, OSError, zlib.error
+        raise PhongrefError(f"{path}: not a readable PNG image ({exc})") from None
+    if info.get("greyscale"):
         raise PhongrefError(f"{path}: a greyscale PNG; phongref check compares colour images "
                             "(write RGB, e.g. the grey value in all three channels)")
+    if width > MAX_SIZE or height > MAX_SIZE:
+        raise PhongrefError(f"{path}: {width}x{height} pixels; phongref checks images of at most "
+                            f"{MAX_SIZE} pixels on each side")
+    planes = int(info["planes"])
+    # The whole check holds the image, the reference and the metrics' float64 maps:
+    # about CHECK_BYTES_PER_PIXEL (peak RSS measured 560 bytes per pixel at 2048², start-up included).
+    require_memory(width * height * CHECK_BYTES_PER_PIXEL, f"checking {path.name} ({width}x{height})")
+    try:
+        codes = np.vstack([np.asarray(row, dtype=np.uint16).reshape(1, width, planes) for row in rows])
+    except Exception as exc:  # truncated or corrupt pixel data
+        raise PhongrefError(f"{path}: not a readable PNG image ({exc})") from None
     notes: list[str] = []
-    if depth == 16 and colour_type in (2, 6) and interlace == 0:
-        codes = _decode_png16(path, data, width, height, 4 if colour_type == 6 else 3)
-        scale = 65535.0
-    else:
-        codes = _pillow_rgb(path)
-        scale = 255.0
-        if depth == 16:  # Pillow holds 16-bit colour at 8 bits only
-            notes.append(f"{path.name}: an interlaced 16-bit PNG is read at 8 bits per channel")
-    if codes.shape[-1] == 4:
+    if planes == 4:
         codes = codes[..., :3]
         notes.append(f"{path.name}: alpha channel ignored (RGB compared as stored)")
-    linear = colour.cctf_decoding(codes.astype(np.float64) / scale, function="sRGB")
-    bits = 16 if scale > 255 else 8
-    return LoadedImage(np.asarray(linear, dtype=np.float32), f"PNG {bits}-bit (sRGB)", display=True,
+    depth = int(info["bitdepth"])
+    linear = colour.cctf_decoding(codes.astype(np.float64) / (2**depth - 1), function="sRGB")
+    return LoadedImage(np.asarray(linear, dtype=np.float32), f"PNG {depth}-bit (sRGB)", display=True,
                        notes=tuple(notes))
-
-
-def _pillow_rgb(path: Path) -> np.ndarray:
-    """RGB or RGBA uint8 codes of an 8-bit (or palette) PNG, through Pillow."""
-    from PIL import Image
-
-    try:
-        with Image.open(path) as im:
-            im.load()
-            if im.mode in ("RGB", "RGBA"):
-                out = np.asarray(im)
-            elif im.mode == "P":  # a palette: its colours, with alpha where it has transparency
-                out = np.asarray(im.convert("RGBA" if "transparency" in im.info else "RGB"))
-            else:
-                raise PhongrefError(f"{path}: PNG mode {im.mode} is not supported; write RGB or RGBA")
-    except PhongrefError:
-        raise
-    except Exception as exc:  # Pillow raises OSError, SyntaxError, ValueError, ...
-        raise PhongrefError(f"{path}: not a readable PNG image ({exc})") from None
-    return out
-
-
-def _decode_png16(path: Path, data: bytes, width: int, height: int, channels: int) -> np.ndarray:
-    """Decode a non-interlaced 16-bit RGB(A) PNG, which Pillow cannot hold, to uint16 codes."""
-    idat = b"".join(body for kind, body in _png_chunks(path, data) if kind == b"IDAT")
-    try:
-        raw = zlib.decompress(idat)
-    except zlib.error as exc:
-        raise PhongrefError(f"{path}: not a readable PNG image ({exc})") from None
-    bpp = 2 * channels
-    stride = width * bpp
-    if len(raw) < height * (stride + 1):
-        raise PhongrefError(f"{path}: truncated PNG image data")
-    rows = np.frombuffer(raw, dtype=np.uint8, count=height * (stride + 1)).reshape(height, stride + 1)
-    out = np.empty((height, stride), dtype=np.uint8)
-    prev = np.zeros(stride, dtype=np.uint8)
-    for y in range(height):
-        kind, line = int(rows[y, 0]), rows[y, 1:]
-        if kind == 0:
-            cur = line.copy()
-        elif kind == 1:  # Sub: a running sum per byte lane, modulo 256 (uint8 wraps)
-            cur = np.cumsum(line.reshape(width, bpp), axis=0, dtype=np.uint8).reshape(-1)
-        elif kind == 2:  # Up
-            cur = line + prev
-        elif kind in (3, 4):  # Average, Paeth: each byte depends on the one just decoded
-            cur = np.frombuffer(_unfilter_sequential(kind, line.tobytes(), prev.tobytes(), bpp),
-                                dtype=np.uint8)
-        else:
-            raise PhongrefError(f"{path}: corrupt PNG image data (filter type {kind} in row {y})")
-        out[y] = cur
-        prev = out[y]
-    return out.view(">u2").reshape(height, width, channels).astype(np.uint16)
-
-
-def _unfilter_sequential(kind: int, line: bytes, prev: bytes, bpp: int) -> bytes:
-    cur = bytearray(line)
-    for i in range(len(cur)):
-        a = cur[i - bpp] if i >= bpp else 0
-        b = prev[i]
-        if kind == 3:
-            cur[i] = (cur[i] + ((a + b) >> 1)) & 255
-        else:
-            c = prev[i - bpp] if i >= bpp else 0
-            p = a + b - c
-            pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-            pred = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
-            cur[i] = (cur[i] + pred) & 255
-    return bytes(cur)
 
 
 # --------------------------------------------------------------------------

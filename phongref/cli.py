@@ -213,18 +213,27 @@ def _against(item: str, against: str | None, resized: bool) -> str:
 def cmd_compare(args: argparse.Namespace) -> int:
     import json
 
-    from phongref.compare import compare_setup
+    from phongref.compare import MIN_SIDE, compare_setup
 
     overrides = dict(width=args.width, height=args.height, spp=args.spp)
     resized = any(v is not None for v in overrides.values())
     items = args.names or setups.names()
     plan = []
     for item, (name, scene) in zip(items, setups.resolve_all(items), strict=True):
-        plan.append((name, _with_flags(scene, **overrides), _against(item, args.against, resized)))
+        scene = _with_flags(scene, **overrides)
+        r = scene.render
+        if resized and min(r.width, r.height) < MIN_SIDE:
+            raise PhongrefError(f"--width/--height: a comparison needs at least {MIN_SIDE}x{MIN_SIDE} "
+                                f"pixels (SSIM's smallest window), got {r.width}x{r.height}")
+        plan.append((name, scene, _against(item, args.against, resized)))
     results = []
     with progress_bar("comparing", len(plan)) as advance:
-        for name, scene, against in plan:
-            results.append(compare_setup(name, against=against, scene=scene))
+        for item, (name, scene, against) in zip(items, plan, strict=True):
+            # A stored reference (and a setup's threshold overrides) go by the setup's own
+            # name; the row keeps its unique one ("phong-2" for a setup given twice).
+            c = compare_setup(item if against == "reference" else name, against=against, scene=scene)
+            c.name = name
+            results.append(c)
             advance(name)
     variant = None
     if any(against == "mitsuba" for _, _, against in plan):
@@ -296,9 +305,9 @@ def cmd_check(args: argparse.Namespace) -> int:
         payload = result.as_dict() | {"report": str(page) if page else None}
         print(json.dumps(_json_safe(payload), indent=2))
     else:
-        print(format_text(result))
+        print("\n".join(printable(line) for line in format_text(result).split("\n")))
         if page:
-            print(f"wrote {page}")
+            print(f"wrote {printable(page)}")
     return EXIT_OK if result.passed else EXIT_FAIL
 
 
@@ -394,10 +403,23 @@ def _error(message: object) -> int:
     return EXIT_USAGE
 
 
+def _preload(args: argparse.Namespace) -> None:
+    """Import what the command needs up front, with Ctrl-C held (see phongref.interrupts)."""
+    from phongref import interrupts
+
+    modules = list(interrupts.CORE_MODULES)
+    if args.command not in ("list", "show", "doctor"):
+        modules += interrupts.IMAGE_MODULES
+    if args.command not in ("list", "show", "doctor", "render"):
+        modules += interrupts.COMPARE_MODULES
+    interrupts.preload(modules)
+
+
 def _run(argv: Sequence[str] | None) -> int:
     """Parse and run one command; user errors become one line and exit 2."""
     args = build_parser().parse_args(argv)
     try:
+        _preload(args)
         return int(args.func(args))
     except PhongrefError as exc:
         return _error(exc)

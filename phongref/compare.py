@@ -10,6 +10,7 @@ boundary — is judged apart from the samples that agree (docs/design.md,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ from phongref.errors import PhongrefError
 from phongref.film import SampleImage, box_filter, label_boundary
 from phongref.metrics import Maps, Metrics, compute_metrics
 from phongref.scene import Scene
-from phongref.thresholds import IDIFF_FAIL, Check, evaluate, thresholds_for
+from phongref.thresholds import DEFAULTS, IDIFF_FAIL, Check, evaluate, thresholds_for
 
 __all__ = ["AGAINST", "Comparison", "EdgeFlips", "compare_images", "compare_samples", "compare_setup",
            "edge_flips"]
@@ -40,7 +41,8 @@ class EdgeFlips:
     samples
         How many samples were compared.
     count
-        Samples whose labels (object hit, lights seen) differ: edge flips.
+        Samples whose labels (object hit, lights seen) differ, and whose
+        values differ by more than :data:`FLIP_TOLERANCE`: edge flips.
     off_edge
         Those of them that are not on a label boundary of the native render.
     edge_samples
@@ -54,6 +56,10 @@ class EdgeFlips:
         :data:`MAX_LISTED` of them.
     mask
         ``(H, W)`` bool: pixels that hold at least one flip.
+    raw_max_rel
+        max |native - reference| of the pixels as rendered (flips and edge
+        samples included), over the reference maximum: what the metrics
+        would say without labels.
     """
 
     samples: int
@@ -63,6 +69,7 @@ class EdgeFlips:
     edge_max_rel: float
     where: tuple[tuple[int, int], ...]
     mask: np.ndarray
+    raw_max_rel: float = math.nan
 
     def values(self) -> dict[str, float]:
         """The measured values the label checks read."""
@@ -72,11 +79,17 @@ class EdgeFlips:
     def as_dict(self) -> dict:
         return {"samples": self.samples, "count": self.count, "off_edge": self.off_edge,
                 "edge_samples": self.edge_samples, "edge_max_rel": self.edge_max_rel,
-                "pixels": int(self.mask.sum()), "where": [list(p) for p in self.where]}
+                "pixels": int(self.mask.sum()), "raw_max_rel": self.raw_max_rel,
+                "where": [list(p) for p in self.where]}
 
 
+#: The smallest image side a comparison takes (SSIM's smallest window is 3×3).
+MIN_SIDE = 3
 #: How many flip locations a comparison lists (the mask holds them all).
 MAX_LISTED = 100
+#: A sample whose labels differ is an edge flip only if its value differs by more than
+#: this share of the reference maximum (the pixel threshold ``max_rel``).
+FLIP_TOLERANCE = DEFAULTS["max_rel"].value
 
 
 @dataclass
@@ -138,11 +151,13 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
     if native.samples.shape != reference.samples.shape or native.labels.shape != reference.labels.shape:
         raise PhongrefError(f"sample images differ in shape: native {native.samples.shape}, "
                             f"reference {reference.samples.shape}")
-    flipped = (native.labels != reference.labels).any(axis=-1)
-    edge = label_boundary(native.labels)
-    on_edge = edge & ~flipped
     diff = np.abs(native.samples.astype(np.float64) - reference.samples).max(axis=-1)
     peak = float(reference.samples.max())
+    # A label that differs while the value agrees decided nothing (e.g. a light in the
+    # plane of a surface, where N·L ≈ 0 flips either way but adds ≈ 0): not a flip.
+    flipped = (native.labels != reference.labels).any(axis=-1) & (diff > FLIP_TOLERANCE * peak)
+    edge = label_boundary(native.labels)
+    on_edge = edge & ~flipped
     worst = float(diff[on_edge].max()) if on_edge.any() else 0.0
     edge_max_rel = worst / peak if peak > 0 else (0.0 if worst == 0 else math.inf)
     k = native.k
@@ -176,6 +191,10 @@ def compare_samples(name: str, native: SampleImage, other: SampleImage, against:
     # The maps show the images as they are, flips included.
     native_image = native.image
     _, maps = compute_metrics(reference_image, native_image, fail=IDIFF_FAIL, hardfail=hardfail)
+    peak = float(reference_image.max())
+    raw = float(maps.abs_diff.max())
+    raw_max_rel = raw / peak if peak > 0 else (0.0 if raw == 0 else math.inf)
+    flips = dataclasses.replace(flips, raw_max_rel=raw_max_rel)
     checks = evaluate(metrics, thresholds, flips.values())
     return Comparison(name, against, native_image, reference_image, metrics, maps, checks, seconds or {},
                       flips)
@@ -192,6 +211,11 @@ def compare_setup(name: str, against: str = "reference", scene: Scene | None = N
     (:func:`compare_samples`).
     """
     scene = scene or setups.load(name)
+    r = scene.render
+    if min(r.width, r.height) < MIN_SIDE:
+        raise PhongrefError(f"{scene.source}: render.width/height: a comparison needs at least "
+                            f"{MIN_SIDE}x{MIN_SIDE} pixels (SSIM's smallest window), "
+                            f"got {r.width}x{r.height}")
     if against == "reference":
         from phongref.native import render
         from phongref.references import image_path, load_reference_image

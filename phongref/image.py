@@ -9,6 +9,7 @@ umask), not the ``0600`` of a temporary file.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -108,15 +109,38 @@ def read_exr(path: str | Path) -> np.ndarray:
     if not path.is_file():
         raise PhongrefError(f"{path}: no such image file")
     try:
-        with OpenEXR.File(str(path)) as f:
+        with silenced_stderr(), OpenEXR.File(str(path)) as f:
             channels = f.channels()
             if "RGB" in channels:
                 data = channels["RGB"].pixels
             else:
                 data = np.stack([channels[c].pixels for c in "RGB"], axis=-1)
     except Exception as exc:  # OpenEXR raises bare RuntimeErrors/KeyErrors
-        raise PhongrefError(f"{path}: not a readable RGB EXR image ({exc})") from None
+        reason = "no R, G, B channels" if isinstance(exc, KeyError) else "corrupt or truncated"
+        raise PhongrefError(f"{path}: not a readable RGB EXR image ({reason})") from None
+    if not np.issubdtype(np.asarray(data).dtype, np.floating):
+        raise PhongrefError(f"{path}: the EXR's RGB channels hold {np.asarray(data).dtype} values; "
+                            "phongref reads linear radiance as half or float")
     return np.asarray(data, dtype=np.float32)
+
+
+@contextmanager
+def silenced_stderr() -> Iterator[None]:
+    """Silence what C libraries print straight to file descriptors 1 and 2 (OpenEXR's own
+    complaints about a bad file, some on stdout), so phongref's one line is the only one."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
 
 
 #: Pixels encoded at a time by :func:`write_png`: to_display works in float64

@@ -37,11 +37,13 @@ from importlib import metadata
 from pathlib import Path
 
 import jinja2
+import markupsafe
 import matplotlib
 import numpy as np
 
 from phongref.errors import PhongrefError
 from phongref.image import atomic_path, current_umask, write_png
+from phongref.text import printable
 
 try:
     import fcntl
@@ -64,9 +66,23 @@ def _env() -> jinja2.Environment:
 
     env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]),
-                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+                             finalize=_visible)
     env.filters["num"] = format_number
     return env
+
+
+def _visible(value: object) -> object:
+    """Every string a page shows, with invisible characters escaped (``\u202e``).
+
+    Autoescaping stops markup; this stops a bidi override in a file name or a
+    description from reversing the rest of a heading. Newlines and tabs stay
+    (a scene's TOML is shown as it is); the page's own markup is untouched.
+    """
+    if isinstance(value, str) and not isinstance(value, markupsafe.Markup) and not value.isprintable():
+        return "\n".join("\t".join(printable(part) for part in line.split("\t"))
+                         for line in value.split("\n"))
+    return value
 
 
 def render_template(name: str, **context) -> str:

@@ -33,7 +33,7 @@ __all__ = ["build_report", "write_gallery"]
 DIFF_CMAP, SSIM_CMAP = "inferno", "viridis"
 
 
-#: Where the difference map marks the pixels that hold an edge flip.
+#: The colour of the rings around pixels that hold an edge flip, on the difference map.
 FLIP_MARK = (0.0, 1.0, 1.0)
 
 
@@ -43,11 +43,21 @@ def _slug(index: int, name: str) -> str:
 
 
 def _diff_png(path: Path, c: Comparison, vmax: float) -> None:
-    """The absolute-difference map, with the pixels holding an edge flip marked (cyan)."""
+    """The absolute-difference map, each pixel holding an edge flip ringed in cyan.
+
+    A flip is one pixel, too small to see at report size: a ring of radius
+    2 around it stays visible and leaves the pixel itself readable.
+    """
     rgba = matplotlib.colormaps[DIFF_CMAP](np.clip(c.maps.abs_diff / (vmax if vmax > 0 else 1.0), 0, 1))
-    rgb = rgba[..., :3]
-    if c.flips is not None:
-        rgb[c.flips.mask] = FLIP_MARK
+    rgb = np.ascontiguousarray(rgba[..., :3])
+    if c.flips is not None and c.flips.mask.any():
+        h, w = c.flips.mask.shape
+        ring = np.zeros_like(c.flips.mask)
+        for i, j in np.argwhere(c.flips.mask):
+            r0, r1, c0, c1 = max(i - 2, 0), min(i + 2, h - 1), max(j - 2, 0), min(j + 2, w - 1)
+            ring[r0, c0:c1 + 1] = ring[r1, c0:c1 + 1] = True
+            ring[r0:r1 + 1, c0] = ring[r0:r1 + 1, c1] = True
+        rgb[ring & ~c.flips.mask] = FLIP_MARK
     write_png(path, rgb, encoding="linear")
 
 
@@ -64,8 +74,11 @@ def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int) -> dict
     d.mkdir(exist_ok=True)
     write_png(d / f"{slug}-native.png", c.native)
     write_png(d / f"{slug}-mitsuba.png", c.other)
-    flip_free = c.maps.abs_diff if c.flips is None else c.maps.abs_diff[~c.flips.mask]
-    # Scaled to the largest difference away from edge flips, which are marked instead.
+    few_flips = c.flips is not None and all(
+        x.passed for x in c.checks if x.threshold.metric in ("edge_flips", "flips_off_edge"))
+    flip_free = c.maps.abs_diff[~c.flips.mask] if few_flips else c.maps.abs_diff
+    # Scaled to the largest difference away from a few edge flips, which are ringed instead;
+    # when flips are many (a failure), to everything.
     diff_max = float(flip_free.max()) if flip_free.size else 0.0
     _diff_png(d / f"{slug}-diff.png", c, diff_max)
     ssim_min = float(min(c.maps.ssim.min(), 0.999))

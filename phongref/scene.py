@@ -54,8 +54,8 @@ LOBES = ("phong", "blinn")
 #: Largest samples per pixel (256²): one pixel's samples must fit a render tile.
 MAX_SPP = 65536
 OBJECT_TYPES = ("sphere", "rectangle")
-#: Largest image width and height: 16384² float32 RGB is 3 GiB, and both
-#: renderers (and Mitsuba's film) index pixels with 32-bit integers.
+#: Largest image width and height: 16384² float32 RGB is already 3 GiB; more
+#: is a typo, not a reference render (and memory is checked before rendering).
 MAX_SIZE = 16384
 
 # Bounds on values, so that everything the file says survives float32 (largest
@@ -69,8 +69,8 @@ MAX_SIZE = 16384
 #: Largest |coordinate| of a position or translation, and largest length
 #: (radius, scale factor, depth-cue distance).
 MAX_COORD = 1e6
-#: Smallest non-zero length, scale factor, attenuation coefficient and
-#: direction norm; the smallest exponent n.
+#: Smallest non-zero length, scale factor, largest attenuation coefficient
+#: and direction norm; the smallest exponent n.
 MIN_LENGTH = 1e-6
 #: Largest radiometric value: intensities, colours, ka, kd, ks, ki.
 MAX_RADIANCE = 1e6
@@ -450,9 +450,9 @@ def _parse_attenuation(t: _Table) -> Attenuation:
     c = _check_triple(value, t, "attenuation", minimum=0.0, maximum=MAX_ATTENUATION)
     if c[0] == c[1] == c[2] == 0.0:
         raise t.error("attenuation", "c1, c2, c3 must not all be 0 (fatt would be infinite)")
-    for i, ci in enumerate(c):
-        if 0.0 < ci < MIN_LENGTH:
-            raise t.error(f"attenuation[{i}]", f"must be 0 or >= {MIN_LENGTH:g}, got {ci:g}")
+    if max(c) < MIN_LENGTH:  # 1/(c1 + c2·d + c3·d²) would overflow float32
+        raise t.error("attenuation", f"the largest of c1, c2, c3 must be >= {MIN_LENGTH:g}, "
+                      f"got {max(c):g}")
     return Attenuation("foley", c)
 
 

@@ -107,10 +107,11 @@ def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray
         out = m[row, 0] * v[..., 0] + m[row, 1] * v[..., 1] + m[row, 2] * v[..., 2]
         return out + m[row, 3] if point else out
 
+    # A ray parallel to the plane gives t = ±inf (or NaN from 0/0, and inf·0 below): a miss.
     with np.errstate(divide="ignore", invalid="ignore"):
         t = -local(2, o, True) / local(2, d, False)
-    x = local(0, o, True) + t * local(0, d, False)
-    y = local(1, o, True) + t * local(1, d, False)
+        x = local(0, o, True) + t * local(0, d, False)
+        y = local(1, o, True) + t * local(1, d, False)
     hit = (t > 0) & (np.abs(x) <= 1) & (np.abs(y) <= 1)
     return np.where(hit, t, _NO_HIT).astype(f32, copy=False), x, y
 

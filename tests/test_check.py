@@ -322,7 +322,7 @@ def _bad_inputs(tmp_path: Path) -> dict[str, tuple[Path, tuple[str, ...]]]:
     (tmp_path / "a.jpg").write_bytes(b"\xff\xd8\xff")
     cases["jpeg"] = (tmp_path / "a.jpg", ("a.jpg", "unsupported image type .jpg"))
     (tmp_path / "text.png").write_text("not an image")
-    cases["not-png"] = (tmp_path / "text.png", ("text.png", "not a PNG file"))
+    cases["not-png"] = (tmp_path / "text.png", ("text.png", "not a readable PNG image"))
     write_png(tmp_path / "whole.png", good)
     (tmp_path / "cut.png").write_bytes((tmp_path / "whole.png").read_bytes()[:60])
     cases["truncated-png"] = (tmp_path / "cut.png", ("cut.png", "not a readable PNG image"))

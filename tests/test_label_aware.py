@@ -176,7 +176,77 @@ def test_flips_off_every_boundary_fail_even_when_few():
     scene = setups.load("diffuse").with_render(width=32, height=32, spp=1)
     native = render_samples(scene)
     other = SampleImage(native.samples.copy(), native.labels.copy(), native.k)
-    other.labels[16, 16, 1] ^= 1  # the light "unseen" at the sphere's centre
+    other.labels[16, 16, 1] ^= 1  # the light "unseen" at the sphere's centre ...
+    other.samples[16, 16] *= 0.5  # ... and its value changed by it
     c = compare_samples("diffuse", native, other)
     assert c.flips.count == 1 and c.flips.off_edge == 1
     assert [f.threshold.metric for f in c.failures] == ["flips_off_edge"]
+
+
+COPLANAR = """
+[render]
+width = 64
+height = 48
+spp = 4
+[camera]
+origin = [0.0, 1.0, 5.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+[[lights]]
+type = "point"
+position = [2.0, -1.0, 1.0]
+intensity = [1.0, 1.0, 1.0]
+[[lights]]
+type = "point"
+position = [-3.0, 3.0, 5.0]
+intensity = [1.0, 1.0, 1.0]
+[materials.m]
+kd = 0.7
+ks = 0.3
+n = 20.0
+[[objects]]
+type = "rectangle"
+material = "m"
+transform = [ { scale = 3.0 }, { rotate = [1.0, 0.0, 0.0], angle = -90.0 }, { translate = [0.0, -1.0, 0.0] } ]
+"""
+
+
+def test_a_label_that_changes_no_value_is_not_a_flip():
+    # Labels that differ where the values agree decided nothing: not flips.
+    scene = setups.load("multiple_lights").with_render(width=40, height=30, spp=4)
+    native = render_samples(scene)
+    other = SampleImage(native.samples.copy(), native.labels.copy(), native.k)
+    other.labels[::3, ::3, 1] ^= 1  # every ninth sample's first light, values untouched
+    c = compare_samples("multiple_lights", native, other)
+    assert c.passed and c.flips.count == 0
+
+
+def test_a_light_in_the_plane_of_a_floor_passes():
+    # N·L ≈ 0 all over the floor: whether that light "sees" a sample falls either way by
+    # rounding, everywhere, but it adds ≈ 0 either way (found by a hostile-user pass).
+    import tomllib
+
+    from phongref import parse_scene
+
+    scene = parse_scene(tomllib.loads(COPLANAR), "<coplanar>")
+    c = compare_samples("coplanar", render_samples(scene), mitsuba_samples(scene))
+    assert c.passed, [x.describe() for x in c.failures]
+
+
+@pytest.mark.parametrize("objects", [
+    # Beyond Mitsuba's default far clip (1e4) and within its default near clip (0.01).
+    '[[objects]]\ntype = "sphere"\ncenter = [0.0, 0.0, -20000.0]\nradius = 5000.0\nmaterial = "m"',
+    '[[objects]]\ntype = "rectangle"\nmaterial = "m"\ntransform = [ { translate = [0.0, 0.0, 4.995] } ]',
+])
+def test_mitsuba_sees_what_the_native_camera_sees_near_and_far(objects):
+    import tomllib
+
+    from phongref import parse_scene
+
+    text = ('ambient = 1.0\n[render]\nwidth = 24\nheight = 24\n[camera]\norigin = [0.0, 0.0, 5.0]\n'
+            'target = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\n[materials.m]\nka = 0.5\n' + objects)
+    scene = parse_scene(tomllib.loads(text), "<clip>")
+    other = mitsuba_samples(scene)
+    assert (other.labels[..., 0] == 0).mean() > 0.3  # Mitsuba hit the object (not clipped away)
+    c = compare_samples("clip", render_samples(scene), other)
+    assert c.passed, [x.describe() for x in c.failures]

@@ -408,6 +408,12 @@ def test_random_scenes_agree():
         atol = 1e-5 * max(float(native.max()), 1e-3)
         np.testing.assert_allclose(native[15, 20], expected, rtol=2e-5, atol=atol)
         np.testing.assert_allclose(mitsuba[15, 20], expected, rtol=2e-5, atol=atol)
-        assert max_rel_error(native, mitsuba) <= 1e-5
+        # At 1 spp a sample on a silhouette or shadow edge is a pixel: judge it label-aware.
+        from phongref.compare import compare_samples
+        from phongref.mitsuba.render import render_mitsuba_samples
+        from phongref.native import render_samples
+
+        c = compare_samples("random", render_samples(scene), render_mitsuba_samples(scene))
+        assert c.passed, [x.describe() for x in c.failures]
 
     check()

@@ -9,6 +9,7 @@ import numpy as np
 
 from phongref.errors import RenderError
 from phongref.film import SampleImage
+from phongref.interrupts import deferred_interrupts
 from phongref.memory import mitsuba_render_bytes, require_memory
 from phongref.mitsuba.variant import FAST_VARIANT, choose_variant, in_probe, probe_variant
 from phongref.scene import Scene
@@ -24,14 +25,16 @@ def _import_mitsuba():
     warning, so those lines are silenced for that one import.
     """
     if "drjit" in sys.modules or in_probe() or probe_variant(FAST_VARIANT) is None:
-        import mitsuba
+        with deferred_interrupts():  # a half-imported drjit would not survive Ctrl-C
+            import mitsuba
 
         return mitsuba
     sys.stderr.flush()
     saved, devnull = os.dup(2), os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 2)
-        import mitsuba
+        with deferred_interrupts():
+            import mitsuba
     finally:
         os.dup2(saved, 2)
         os.close(saved)

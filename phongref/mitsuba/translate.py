@@ -69,6 +69,11 @@ class Ref:
 _ID_SAFE = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_")
 
 
+#: Mitsuba's camera clip distances (see _sensor).
+NEAR_CLIP = 1e-5
+FAR_CLIP = 1e8
+
+
 def material_id(name: str) -> str:
     """Mitsuba id of a phongref material: safe for Mitsuba's parser and unique.
 
@@ -127,6 +132,12 @@ def _sensor(scene: Scene) -> dict[str, Any]:
         "type": "perspective",
         "fov": float(scene.camera.fov),
         "fov_axis": "x",
+        # Mitsuba clips camera rays to [near_clip, far_clip] (defaults 0.01 and 1e4); the
+        # native camera sees every hit with t > 0. The scene's bounds (lengths within ±1e6,
+        # scene.MAX_COORD) keep every surface below FAR_CLIP; NEAR_CLIP is far below any
+        # distance float32 resolves at those scales.
+        "near_clip": NEAR_CLIP,
+        "far_clip": FAR_CLIP,
         "to_world": LookAt(_t(cam.origin), _t(cam.target), _t(cam.up)),
         "film": {
             "type": "hdrfilm",

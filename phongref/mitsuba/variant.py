@@ -18,6 +18,7 @@ import glob
 import hashlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import warnings
@@ -128,12 +129,13 @@ def _run_probe(variant: str) -> str | None:
         return f"the {variant} probe did not finish within {_PROBE_TIMEOUT_S} s"
     if proc.returncode == 0 and _PROBE_OK in proc.stdout:
         return None
+    if proc.returncode == -signal.SIGINT or "KeyboardInterrupt" in proc.stderr:
+        # Ctrl-C reached the probe (same process group): not a verdict to cache.
+        raise KeyboardInterrupt
     lines = [ln.strip() for ln in (proc.stderr + proc.stdout).splitlines() if ln.strip()]
     detail = next((ln for ln in reversed(lines) if "Error" in ln or "ERROR" in ln),
                   lines[-1] if lines else "no output")
     if proc.returncode < 0:
-        import signal
-
         try:
             sig = signal.Signals(-proc.returncode).name
         except ValueError:

@@ -53,7 +53,8 @@ def is_setup(name_or_file: str) -> bool:
 def resolve_all(items: list[str]) -> list[tuple[str, Scene]]:
     """Setup names and scene files, mixed → ``(name, scene)`` pairs with unique names.
 
-    No items means every built-in setup. A file is named by its stem; a name
+    No items means every built-in setup. A setup is named by its name, a file
+    by its file name (``my.toml``, so it never reads as a setup); a name
     already taken gets ``-2``, ``-3``, … so that a report row or an output
     file never stands for two scenes.
     """
@@ -61,6 +62,8 @@ def resolve_all(items: list[str]) -> list[tuple[str, Scene]]:
     taken: set[str] = set()
     for item in items or names():
         name, scene = resolve(item)
+        if not is_setup(item):
+            name = Path(item).name
         unique, n = name, 1
         while unique in taken:
             n += 1

@@ -12,6 +12,8 @@
     <sensor type="perspective">
         <float name="fov" value="35.0" />
         <string name="fov_axis" value="x" />
+        <float name="near_clip" value="1e-05" />
+        <float name="far_clip" value="100000000.0" />
         <transform name="to_world">
             <lookat origin="0.0, 0.0, 5.0" target="0.0, 0.0, 0.0" up="0.0, 1.0, 0.0" />
         </transform>

@@ -56,6 +56,11 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     tmp: Path | None = None
+    for parent in path.parents:  # "File exists" from mkdir would not say which
+        if parent.exists():
+            if not parent.is_dir():
+                raise PhongrefError(f"{parent}: not a directory (in {path})")
+            break
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)

@@ -61,6 +61,15 @@ LOCK_FILE = ".phongref.lock"
 PAGE_KINDS = ("report", "gallery", "check")
 
 
+def _require_folder(path: Path) -> None:
+    """Refuse an output folder that is a file, or lies under one (one line, before any work)."""
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise PhongrefError(f"{p}: not a directory" + ("" if p == path else f" (in {path})"))
+            return
+
+
 def _env() -> jinja2.Environment:
     from phongref.thresholds import format_number
 
@@ -110,6 +119,7 @@ def publish(out_dir: str | Path, page: str = "index.html", kind: str = "report"
     if kind not in PAGE_KINDS:
         raise ValueError(f"publish: unknown page kind {kind!r}")
     out = Path(out_dir)
+    _require_folder(out)
     if out.is_dir():
         _claim(out, page, kind, write=False)  # a refusal leaves no lock file behind
     out.mkdir(parents=True, exist_ok=True)

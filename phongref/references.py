@@ -46,6 +46,9 @@ def image_path(name: str, root: Path | None = None) -> Path:
 def load_reference_image(name: str, root: Path | None = None) -> np.ndarray:
     """The stored Mitsuba reference image of a setup."""
     path = image_path(name, root)
+    env = os.environ.get(ENV_DIR)
+    if root is None and env and not Path(env).is_dir():
+        raise PhongrefError(f"{ENV_DIR}={env}: no such folder (it names the reference/ folder to use)")
     if not path.is_file():
         raise PhongrefError(f"{path}: no stored reference image for {name!r}; "
                             "run 'phongref references --update'")

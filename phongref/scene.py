@@ -572,6 +572,10 @@ def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
     return obj
 
 
+#: The keys of a scene file's top level.
+TOP_LEVEL_KEYS = ("description", "render", "camera", "ambient", "lights", "depth_cue", "materials", "objects")
+
+
 def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
     """Validate a scene given as a mapping (the parsed TOML) and build it.
 
@@ -589,6 +593,11 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
         problem.
     """
     top = _Table(data, "", source)
+    # A misspelt table ("camra") is named as such, not as the missing one it hides.
+    unknown = [k for k in top.data if k not in TOP_LEVEL_KEYS]
+    if unknown:
+        raise top.error(unknown[0], f"unknown key (known here: {', '.join(sorted(TOP_LEVEL_KEYS))})")
+    top.used.add("depth_cue")
     description = top.string("description", "")
     render = _parse_render(top.table("render", {}))
     camera = _parse_camera(top.table("camera"))

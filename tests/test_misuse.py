@@ -677,3 +677,38 @@ def test_files_follow_the_umask(umask, file_mode, dir_mode, tmp_path, capsys):
     assert mode(out / publish.FOLDER_MARKER) == file_mode
     assert mode(run_dir) == dir_mode and mode(run_dir / "setups") == dir_mode
     assert {mode(p) for p in run_dir.rglob("*.png")} == {file_mode}
+
+
+# --- messages name what the user gave (found by a hostile-user pass) -------------------------
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["report", "-o", "{file}", "emissive", "--no-gallery"], ["afile: not a directory"]),
+    (["render", "--all", "-o", "{file}"], ["afile: not a directory"]),
+    (["render", "phong", "-o", "{file}/x.png"], ["afile: not a directory"]),
+    (["compare", ""], ["an empty name"]),
+    (["render", "", "-o", "x.png"], ["name a setup or a scene file"]),
+    (["check", "/dev/null", "--against", "phong"], ["/dev/null: not a regular file"]),
+])
+def test_messages_name_what_the_user_gave(argv, words, tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("mine")
+    rc, _, err = run([a.replace("{file}", str(afile)) for a in argv], capsys)
+    line = one_error_line(err)
+    assert rc == 2 and all(w in line for w in words), line
+    assert afile.read_text() == "mine"
+
+
+def test_a_missing_reference_folder_is_named(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PHONGREF_REFERENCE_DIR", str(tmp_path / "nowhere"))
+    rc, _, err = run(["compare", "phong"], capsys)
+    assert rc == 2 and "PHONGREF_REFERENCE_DIR" in one_error_line(err) and "no such folder" in err
+
+
+def test_an_unknown_top_level_key_lists_every_known_one(tmp_path):
+    path = tmp_path / "typo.toml"
+    path.write_text('camra = 1\n')
+    with pytest.raises(SceneError) as info:
+        load_scene(path)
+    assert info.value.key == "camra"
+    assert "depth_cue" in str(info.value) and "camera" in str(info.value)

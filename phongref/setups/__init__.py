@@ -36,6 +36,9 @@ def load(name: str) -> Scene:
 
 def resolve(name_or_file: str) -> tuple[str, Scene]:
     """A setup name or a TOML file path → (name, scene)."""
+    if not name_or_file.strip():
+        raise SceneError(repr(name_or_file), "<setup>", "an empty name; give a setup (see 'phongref list') "
+                         "or a scene file")
     if name_or_file in _ORDER:
         return name_or_file, load(name_or_file)
     p = Path(name_or_file)

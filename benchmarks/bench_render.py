@@ -101,9 +101,9 @@ def main() -> int:
                 render_mitsuba(scene, variant=v)
                 reps = args.repeat if v.startswith("llvm") else 1
                 row.append(best_of(lambda s=scene, v=v: render_mitsuba(s, variant=v), reps))
-        for c, x in zip(cols, row):
+        for c, x in zip(cols, row, strict=True):
             worst[c] = max(worst[c], x)
-        cells = [f"{x:.1f}" if c.startswith("peak") else f"{x:.3f}" for c, x in zip(cols, row)]
+        cells = [f"{x:.1f}" if c.startswith("peak") else f"{x:.3f}" for c, x in zip(cols, row, strict=True)]
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
     cells = [f"{worst[c]:.1f}" if c.startswith("peak") else f"{worst[c]:.3f}" for c in cols]
     print("| **worst** | " + " | ".join(cells) + " |")

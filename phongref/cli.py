@@ -297,7 +297,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     """``phongref check IMAGE --against SETUP``: exit 0 when the image matches, 1 when not."""
     import json
 
-    from phongref.check import check_image, format_text, write_report
+    from phongref.compare.check import check_image, format_text, write_report
 
     result = check_image(args.image, args.against)
     page = write_report(result, args.report) if args.report else None

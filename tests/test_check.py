@@ -22,11 +22,11 @@ import pytest
 from PIL import Image
 
 from phongref import parse_scene, setups
-from phongref.check import block_size, check_image, read_image
 from phongref.cli import main
+from phongref.compare.check import block_size, check_image, read_image
+from phongref.compare.thresholds import INDEPENDENT
 from phongref.image import to_display, write_exr, write_png
 from phongref.native import render
-from phongref.thresholds import INDEPENDENT
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 
 from phongref import setups
 from phongref.compare import compare_samples, compare_setup
-from phongref.film import NO_OBJECT, SampleImage, box_filter, label_boundary
 from phongref.mitsuba import variant as mv
 from phongref.native import render, render_samples
+from phongref.native.film import NO_OBJECT, SampleImage, box_filter, label_boundary
 
 FAST = mv.probe_variant(mv.FAST_VARIANT) is None
 
@@ -143,7 +143,7 @@ def test_a_light_one_percent_too_bright_fails(w, h, spp):
 
 @pytest.mark.parametrize("w, h, spp", SIZES)
 def test_a_shadow_ray_that_ignores_one_object_fails(w, h, spp, monkeypatch):
-    from phongref import shapes
+    from phongref.native import shapes
 
     scene = setups.load("shadows").with_render(width=w, height=h, spp=spp)
     other = mitsuba_samples(scene)

@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from phongref.metrics import (
+from phongref.compare.metrics import (
     MetricInputError,
     abs_error,
     compute_metrics,
@@ -16,7 +16,7 @@ from phongref.metrics import (
     psnr,
     ssim,
 )
-from phongref.thresholds import DEFAULTS, OVERRIDES, Check, Threshold, evaluate, thresholds_for
+from phongref.compare.thresholds import DEFAULTS, OVERRIDES, Check, Threshold, evaluate, thresholds_for
 
 
 @pytest.fixture
@@ -100,7 +100,7 @@ def test_thresholds_table():
 def test_overrides_name_real_comparisons():
     """An override for a name no comparison uses (a typo, a renamed setup) would silently do nothing."""
     from phongref import setups
-    from phongref.gallery import FIGURES, figure_spheres
+    from phongref.report.gallery import FIGURES, figure_spheres
 
     names = set(setups.names()) | {s.name for key in FIGURES for s in figure_spheres(key, 8, 1)}
     for name, over in OVERRIDES.items():

@@ -19,9 +19,10 @@ import pytest
 import tomli_w
 from test_validation import BASE, write
 
-from phongref import SceneError, load_scene, memory, parse_scene, publish
+from phongref import SceneError, load_scene, memory, parse_scene
 from phongref.cli import main
 from phongref.mitsuba import variant as mv
+from phongref.report import publish
 from phongref.text import printable
 
 CLI = [sys.executable, "-m", "phongref.cli"]

@@ -342,9 +342,9 @@ def test_uv_matches_mitsuba():
     """The hit buffer's uv follows Mitsuba's parameterisation of spheres and rectangles."""
     import mitsuba as mi
 
-    from phongref.camera import primary_rays
     from phongref.mitsuba import load_mitsuba_scene
-    from phongref.shapes import Geometry
+    from phongref.native.camera import primary_rays
+    from phongref.native.shapes import Geometry
 
     scene = parse_scene({
         "render": {"width": 24, "height": 18},

@@ -120,7 +120,7 @@ def test_k2_spp_is_mean_of_single_sample_images(k, lights, mat):
 
 
 def test_band_and_thread_split_do_not_change_the_image(monkeypatch):
-    import phongref.native as r
+    import phongref.native.pipeline as r
 
     scene = sphere_scene([{"type": "point", "position": [2.0, 3.0, 4.0], "intensity": [1.0, 1.0, 1.0]}],
                          {"ka": 0.1, "kd": 0.5, "ks": 0.5, "n": 20.0}, shadows=True, size=(40, 30), spp=4)

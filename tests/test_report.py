@@ -7,8 +7,9 @@ import shutil
 import numpy as np
 import pytest
 
-from phongref import references, setups, thresholds
+from phongref import references, setups
 from phongref.cli import main
+from phongref.compare import thresholds
 from phongref.image import read_exr, write_exr
 
 
@@ -86,7 +87,7 @@ def test_report_folder(tmp_path, monkeypatch, capsys):
 
 
 def test_report_escapes_html():
-    from phongref.publish import render_template
+    from phongref.report.publish import render_template
 
     html = render_template("gallery.html.j2", figures=[], prefix="", back=None,
                            note="<script>alert(1)</script>", encoding="linear",
@@ -100,7 +101,7 @@ def test_interrupted_report_keeps_the_previous_one(tmp_path, monkeypatch, capsys
     before = (out / "index.html").read_text()
     (old_run,) = out.glob("run-*")
 
-    import phongref.report as report
+    import phongref.report.report as report
 
     calls = []
 
@@ -131,7 +132,7 @@ def test_gallery_page(tmp_path, capsys):
 
 
 def test_gallery_spheres_follow_the_lecture():
-    from phongref.gallery import figure_spheres
+    from phongref.report.gallery import figure_spheres
 
     kd = figure_spheres("kd", 16, 1)
     assert [s.scene.materials["sphere"].kd for s in kd] == [0.4, 0.55, 0.7, 0.85, 1.0]

@@ -8,10 +8,10 @@ import sys
 import numpy as np
 
 from phongref.errors import RenderError
-from phongref.film import SampleImage
 from phongref.interrupts import deferred_interrupts
 from phongref.memory import mitsuba_render_bytes, require_memory
 from phongref.mitsuba.variant import FAST_VARIANT, choose_variant, in_probe, probe_variant
+from phongref.native.film import SampleImage
 from phongref.scene import Scene
 
 __all__ = ["set_variant", "render_mitsuba", "render_mitsuba_samples", "load_mitsuba_scene"]
@@ -87,7 +87,7 @@ def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int =
 
     Mitsuba renders a k-times larger image at 1 spp, one ray through each
     pixel centre: exactly the stratum centres of ``scene`` (see
-    :mod:`phongref.film`). The ``classic`` integrator returns the labels as
+    :mod:`phongref.native.film`). The ``classic`` integrator returns the labels as
     AOVs, computed from Mitsuba's own intersection and shadow rays.
     """
     from phongref.mitsuba.translate import to_mitsuba_dict, translate

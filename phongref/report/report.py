@@ -2,7 +2,7 @@
 
 The page (``index.html``) and its images form a self-contained folder: no
 network requests, images as files beside the page. It is built in a fresh
-folder and put in place at the end (:func:`phongref.publish.publish`).
+folder and put in place at the end (:func:`phongref.report.publish.publish`).
 """
 
 from __future__ import annotations
@@ -14,11 +14,13 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
-from phongref import gallery, setups
+from phongref import setups
 from phongref.compare import Comparison, compare_setup
+from phongref.compare.thresholds import IDIFF_FAIL
 from phongref.image import write_png
 from phongref.progress import progress_bar
-from phongref.publish import (
+from phongref.report import gallery
+from phongref.report.publish import (
     colourbar_css,
     environment_info,
     heatmap_png,
@@ -26,7 +28,6 @@ from phongref.publish import (
     render_template,
 )
 from phongref.scene import Scene
-from phongref.thresholds import IDIFF_FAIL
 
 __all__ = ["build_report", "write_gallery"]
 

@@ -2,7 +2,7 @@
 
 Against a fresh Mitsuba render the comparison is *label-aware*: both
 renderers keep every sample with the discrete facts that decide it (the
-object hit, the lights seen; :mod:`phongref.film`), and a sample whose facts
+object hit, the lights seen; :mod:`phongref.native.film`), and a sample whose facts
 differ — an *edge flip*, within float32 rounding of a silhouette or a shadow
 boundary — is judged apart from the samples that agree (docs/design.md,
 "Label-aware comparison").
@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from phongref import setups
+from phongref.compare.metrics import Maps, Metrics, compute_metrics
+from phongref.compare.thresholds import DEFAULTS, IDIFF_FAIL, Check, evaluate, thresholds_for
 from phongref.errors import PhongrefError
-from phongref.film import SampleImage, box_filter, label_boundary
-from phongref.metrics import Maps, Metrics, compute_metrics
+from phongref.native.film import SampleImage, box_filter, label_boundary
 from phongref.scene import Scene
-from phongref.thresholds import DEFAULTS, IDIFF_FAIL, Check, evaluate, thresholds_for
 
 __all__ = ["AGAINST", "Comparison", "EdgeFlips", "compare_images", "compare_samples", "compare_setup",
            "edge_flips"]
@@ -179,7 +179,7 @@ def compare_samples(name: str, native: SampleImage, other: SampleImage, against:
     image with every edge sample and flip replaced by the reference's),
     edge samples by ``edge_max_rel``; samples whose labels differ (edge
     flips) must lie on a label boundary of the native render and be rare
-    (:func:`~phongref.thresholds.edge_flip_threshold`). See
+    (:func:`~phongref.compare.thresholds.edge_flip_threshold`). See
     :func:`edge_flips`.
     """
     flips, corrected = edge_flips(native, other)

@@ -71,9 +71,9 @@ def _require_folder(path: Path) -> None:
 
 
 def _env() -> jinja2.Environment:
-    from phongref.thresholds import format_number
+    from phongref.compare.thresholds import format_number
 
-    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref", "templates"),
+    env = jinja2.Environment(loader=jinja2.PackageLoader("phongref.report", "templates"),
                              autoescape=jinja2.select_autoescape(["html", "j2"]),
                              undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                              finalize=_visible)

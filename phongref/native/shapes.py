@@ -12,11 +12,10 @@ interleaved xyz.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from phongref.models import dot
+from phongref.native.hits import Hits
 from phongref.scene import Object, Rectangle, Scene, Sphere
 
 __all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_outer", "vec_take"]
@@ -35,41 +34,6 @@ def vec_take(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     if a.ndim == 2:
         return np.take(a.T, idx, axis=1).T
     return np.take(a, idx)
-
-
-@dataclass
-class Hits:
-    """The hits of a batch of rays, one entry per ray that hit something.
-
-    :meth:`Geometry.trace` fills it compactly (misses are left out and
-    reported by index), so every entry is a real hit.
-
-    Attributes
-    ----------
-    t
-        Distance along the (unit) ray, ``(N,)``.
-    p
-        Hit position, ``(N, 3)``.
-    n
-        Unit normal N, turned to face the viewer, ``(N, 3)``.
-    v
-        Unit direction V from the hit towards the viewer, ``(N, 3)``.
-    material
-        Index into the scene's material table, ``(N,)``.
-    obj
-        Index of the object hit, ``(N,)``.
-    uv
-        Surface parameterisation (Mitsuba's for each shape), ``(N, 2)``,
-        when it was asked for (texture lookups), else None.
-    """
-
-    t: np.ndarray
-    p: np.ndarray
-    n: np.ndarray
-    v: np.ndarray
-    material: np.ndarray
-    obj: np.ndarray
-    uv: np.ndarray | None = None
 
 
 def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
 
-from phongref.metrics import Metrics
+from phongref.compare.metrics import Metrics
 
 __all__ = ["Threshold", "Check", "DEFAULTS", "OVERRIDES", "IDIFF_FAIL", "thresholds_for", "evaluate"]
 

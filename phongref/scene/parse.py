@@ -1,22 +1,18 @@
-"""The scene description shared by the native renderer and the Mitsuba side.
+"""Parsing and validating scene files (TOML) into :mod:`phongref.scene.model`.
 
-A scene is a TOML file (documented in ``docs/scene-format.md``) parsed into
-frozen dataclasses. Parsing validates everything once, so both renderers can
-trust what they receive: every problem raises :class:`SceneError` naming the
-file, the key path and the problem.
+Every problem raises :class:`~phongref.errors.SceneError` naming the file,
+the key path and the problem.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import stat
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -26,221 +22,33 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from phongref.errors import SceneError
-from phongref.transforms import compose, look_at
-
-__all__ = [
-    "RGB",
-    "Vec3",
-    "Attenuation",
-    "RenderSettings",
-    "Camera",
-    "PointLight",
-    "DirectionalLight",
-    "Light",
-    "DepthCue",
-    "Material",
-    "Sphere",
-    "Rectangle",
-    "Object",
-    "Scene",
-    "load_scene",
-    "parse_scene",
-]
-
-RGB = tuple[float, float, float]
-Vec3 = tuple[float, float, float]
-
-LOBES = ("phong", "blinn")
-#: Largest samples per pixel (256²): one pixel's samples must fit a render tile.
-MAX_SPP = 65536
-OBJECT_TYPES = ("sphere", "rectangle")
-#: Largest image width and height: 16384² float32 RGB is already 3 GiB; more
-#: is a typo, not a reference render (and memory is checked before rendering).
-MAX_SIZE = 16384
-
-# Bounds on values, so that everything the file says survives float32 (largest
-# 3.4e38, about 7 digits, smallest normal 1.2e-38) through both renderers:
-# squared distances (attenuation, ray-sphere discriminants) of positions up to
-# 1e6 stay below 1e13, sums of products of three radiometric values up to 1e6
-# (fatt·Ip·kd·Od, ks·Os·Ip, Ia·ka·Od) stay below 1e19, and a length, scale
-# factor or direction of at least 1e-6 squares to at least 1e-12, far from
-# float32's underflow. Larger scenes can be rescaled to fit: the models do not
-# depend on units. Documented in docs/scene-format.md ("Limits").
-#: Largest |coordinate| of a position or translation, and largest length
-#: (radius, scale factor, depth-cue distance).
-MAX_COORD = 1e6
-#: Smallest non-zero length, scale factor, largest attenuation coefficient
-#: and direction norm; the smallest exponent n.
-MIN_LENGTH = 1e-6
-#: Largest radiometric value: intensities, colours, ka, kd, ks, ki.
-MAX_RADIANCE = 1e6
-#: Largest specular exponent n and attenuation coefficient.
-MAX_EXPONENT = 1e6
-MAX_ATTENUATION = 1e6
-#: Object types the format reserves for later issues.
-RESERVED_OBJECT_TYPES = {"mesh": "triangle meshes"}
-
-
-@dataclass(frozen=True)
-class Attenuation:
-    """Light-source attenuation ``fatt`` (Foley et al. §16.1.5).
-
-    ``kind`` is ``"none"`` (fatt = 1), ``"inverse_square"`` (1/d²) or
-    ``"foley"`` (``min(1/(c1 + c2·d + c3·d²), 1)`` with ``c = (c1, c2, c3)``).
-    """
-
-    kind: Literal["none", "inverse_square", "foley"] = "none"
-    c: Vec3 = (1.0, 0.0, 0.0)
-
-    def polynomial(self) -> tuple[float, float, float, bool]:
-        """``(c1, c2, c3, clamp)`` such that fatt = [min](1/(c1 + c2·d + c3·d²), 1)."""
-        if self.kind == "none":
-            return (1.0, 0.0, 0.0, False)
-        if self.kind == "inverse_square":
-            return (0.0, 0.0, 1.0, False)
-        return (*self.c, True)
-
-
-@dataclass(frozen=True)
-class RenderSettings:
-    """Image size, samples per pixel (a perfect square), background, shadows."""
-
-    width: int = 128
-    height: int = 128
-    spp: int = 1
-    background: RGB = (0.0, 0.0, 0.0)
-    shadows: bool = False
-
-    @property
-    def strata(self) -> int:
-        """k, the side of the k×k grid of pixel strata (spp = k²)."""
-        return math.isqrt(self.spp)
-
-
-@dataclass(frozen=True)
-class Camera:
-    """Pinhole camera; ``fov`` is the horizontal field of view in degrees."""
-
-    origin: Vec3 = (0.0, 0.0, 5.0)
-    target: Vec3 = (0.0, 0.0, 0.0)
-    up: Vec3 = (0.0, 1.0, 0.0)
-    fov: float = 40.0
-
-    def to_world(self) -> np.ndarray:
-        """4×4 camera-to-world matrix (Mitsuba's ``look_at``)."""
-        return look_at(self.origin, self.target, self.up)
-
-
-@dataclass(frozen=True)
-class PointLight:
-    """A point light of intensity ``Ip`` (RGB) at ``position``."""
-
-    position: Vec3
-    intensity: RGB
-    attenuation: Attenuation = field(default_factory=Attenuation)
-    type: Literal["point"] = "point"
-
-
-@dataclass(frozen=True)
-class DirectionalLight:
-    """A light at infinity; ``direction`` is the direction the light travels."""
-
-    direction: Vec3
-    intensity: RGB
-    type: Literal["directional"] = "directional"
-
-    @property
-    def attenuation(self) -> Attenuation:
-        """A directional light is never attenuated (fatt = 1)."""
-        return Attenuation("none")
-
-
-Light = PointLight | DirectionalLight
-
-
-@dataclass(frozen=True)
-class DepthCue:
-    """Foley's depth cueing: blend towards ``colour`` (Idc) with distance."""
-
-    colour: RGB
-    near: float
-    far: float
-    s_near: float = 1.0
-    s_far: float = 0.0
-
-
-@dataclass(frozen=True)
-class Material:
-    """Coefficients of the local model (Foley et al. eq. 16.15 plus emission)."""
-
-    name: str
-    ki: RGB = (0.0, 0.0, 0.0)
-    ka: float = 0.0
-    kd: float = 0.0
-    ks: float = 0.0
-    n: float = 1.0
-    Od: RGB = (1.0, 1.0, 1.0)
-    Os: RGB = (1.0, 1.0, 1.0)
-    lobe: Literal["phong", "blinn"] = "phong"
-
-
-@dataclass(frozen=True)
-class Sphere:
-    """A sphere of ``radius`` around ``center``."""
-
-    center: Vec3
-    radius: float
-    material: str
-    type: Literal["sphere"] = "sphere"
-
-
-@dataclass(frozen=True)
-class Rectangle:
-    """The square [-1, 1]² of the z = 0 plane (normal +z) moved by ``to_world``.
-
-    ``steps`` are the file's transform steps, ``("scale", (sx, sy, sz))``,
-    ``("rotate", (axis, angle))`` or ``("translate", (tx, ty, tz))``, applied
-    in order; ``to_world`` is their row-major 4×4 matrix (a tuple of rows).
-    """
-
-    to_world: tuple[tuple[float, ...], ...]
-    material: str
-    steps: tuple[tuple[str, Any], ...] = ()
-    type: Literal["rectangle"] = "rectangle"
-
-    def matrix(self) -> np.ndarray:
-        """``to_world`` as a float64 array of shape (4, 4)."""
-        return np.array(self.to_world, dtype=np.float64)
-
-
-Object = Sphere | Rectangle
-
-
-@dataclass(frozen=True)
-class Scene:
-    """A validated scene: what both renderers render."""
-
-    render: RenderSettings = field(default_factory=RenderSettings)
-    camera: Camera = field(default_factory=Camera)
-    ambient: RGB = (0.0, 0.0, 0.0)
-    lights: tuple[Light, ...] = ()
-    depth_cue: DepthCue | None = None
-    materials: Mapping[str, Material] = field(default_factory=dict)
-    objects: tuple[Object, ...] = ()
-    description: str = ""
-    source: str = "<scene>"
-
-    def with_render(self, **changes: Any) -> Scene:
-        """A copy with render settings changed, validated like a file would be."""
-        changes = {k: v for k, v in changes.items() if v is not None}
-        if not changes:
-            return self
-        current = {k: list(v) if isinstance(v, tuple) else v
-                   for k, v in dataclasses.asdict(self.render).items()}
-        merged = current | changes
-        render = _parse_render(_Table(merged, "render", self.source))
-        return dataclasses.replace(self, render=render)
-
+from phongref.scene.model import (
+    LOBES,
+    MAX_ATTENUATION,
+    MAX_COORD,
+    MAX_EXPONENT,
+    MAX_RADIANCE,
+    MAX_SIZE,
+    MAX_SPP,
+    MIN_LENGTH,
+    OBJECT_TYPES,
+    RESERVED_OBJECT_TYPES,
+    RGB,
+    Attenuation,
+    Camera,
+    DepthCue,
+    DirectionalLight,
+    Light,
+    Material,
+    Object,
+    PointLight,
+    Rectangle,
+    RenderSettings,
+    Scene,
+    Sphere,
+    Vec3,
+)
+from phongref.transforms import compose
 
 # --------------------------------------------------------------------------
 # Parsing with validation

@@ -4,7 +4,7 @@ The image (a linear EXR, or an sRGB-encoded 8- or 16-bit PNG) is compared
 with phongref's reference for a setup: the stored Mitsuba render when the
 image has the setup's own size, else a native render at the image's size.
 The thresholds are those meant for an *independent* renderer
-(:data:`phongref.thresholds.INDEPENDENT`): they allow what two correct
+(:data:`phongref.compare.thresholds.INDEPENDENT`): they allow what two correct
 renderers differ by (antialiasing, 8-bit quantisation), not only float
 rounding.
 
@@ -28,9 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from phongref.errors import PhongrefError
-from phongref.metrics import Metrics, compute_metrics
-from phongref.thresholds import (
+from phongref.compare.metrics import Metrics, compute_metrics
+from phongref.compare.thresholds import (
     AA_RADIUS,
     INDEPENDENT,
     INDEPENDENT_FAIL,
@@ -39,6 +38,7 @@ from phongref.thresholds import (
     evaluate,
     format_number,
 )
+from phongref.errors import PhongrefError
 
 __all__ = ["LoadedImage", "CheckMetrics", "CheckResult", "Reference", "Region", "read_image",
            "reference_for", "aa_error", "channel_bias", "measure", "block_size", "worst_region",
@@ -300,7 +300,7 @@ class CheckMetrics:
     flip_mean: float
     ssim: float
     delta_e_mean: float
-    raw: Metrics  # every metric of phongref.metrics, before any allowance
+    raw: Metrics  # every metric of phongref.compare.metrics, before any allowance
 
     def as_dict(self) -> dict:
         return {"fail_percent_aa": self.fail_percent_aa, "fail_pixels_aa": self.fail_pixels_aa,
@@ -494,10 +494,10 @@ def write_report(result: CheckResult, out_dir: str | Path) -> Path:
     """Write ``out_dir/index.html``: both images, the error maps, the metrics, the worst region.
 
     The page is self-contained (images as files beside it) and put in place
-    atomically by :func:`phongref.publish.publish`.
+    atomically by :func:`phongref.report.publish.publish`.
     """
     from phongref.image import write_png
-    from phongref.publish import colourbar_css, environment_info, heatmap_png, publish, render_template
+    from phongref.report.publish import colourbar_css, environment_info, heatmap_png, publish, render_template
 
     h, w = result.image.shape[:2]
     region = result.region

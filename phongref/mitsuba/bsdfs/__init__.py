@@ -1,0 +1,1 @@
+"""phongref's Mitsuba BSDFs, one per file."""

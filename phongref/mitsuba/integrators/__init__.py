@@ -1,0 +1,1 @@
+"""phongref's Mitsuba integrators, one per file."""

@@ -1,0 +1,160 @@
+"""The native renderer: camera samples → hits → shading → film → image.
+
+Each stage is a plain function of arrays. Images are rendered in bands of
+rows small enough to stay in cache (memory stays bounded whatever the image
+size), and bands are spread over a thread pool: numpy releases the GIL inside
+its array loops (on the 2-core development VM that gains only ~1.2×: the
+loops are short and memory-bound).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from phongref import memory
+from phongref.native.camera import primary_rays
+from phongref.native.film import NO_OBJECT, SampleImage
+from phongref.native.materials import ShadingTables
+from phongref.native.shading import shade
+from phongref.native.shapes import Geometry
+from phongref.scene import Scene
+
+__all__ = ["render", "render_samples", "BAND_SAMPLES"]
+
+#: Samples per tile: small enough for the working set to stay in cache.
+BAND_SAMPLES = 65536
+
+f32 = np.float32
+
+
+def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice,
+                labels: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, and their labels.
+
+    Labels (``(N, 1 + L)`` int32, see :class:`~phongref.native.film.SampleImage`)
+    are only gathered when asked for.
+    """
+    r = scene.render
+    origin, d = primary_rays(scene.camera, r.width, r.height, r.strata, rows, cols)
+    idx, hits = geometry.trace(origin, d)
+    count = d.shape[0]
+    seen = np.zeros((idx.size, len(scene.lights)), dtype=bool) if labels else None
+    if idx.size == count:  # every sample hit something
+        radiance = np.ascontiguousarray(shade(hits, scene, tables, geometry, seen).T)  # (3, N) memory
+    else:
+        radiance = np.empty((3, count), dtype=f32)
+        radiance[:] = tables.background[:, None]
+        if idx.size:
+            radiance[:, idx] = shade(hits, scene, tables, geometry, seen).T
+    if not labels:
+        return radiance, None
+    lab = np.zeros((count, 1 + len(scene.lights)), dtype=np.int32)
+    lab[:, 0] = NO_OBJECT
+    lab[idx, 0] = hits.obj
+    lab[idx, 1:] = seen
+    return radiance, lab
+
+
+def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice
+                 ) -> np.ndarray:
+    k = scene.render.strata
+    radiance, _ = _trace_tile(scene, geometry, tables, rows, cols)
+    # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
+    band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
+    return band.reshape(3, rows.stop - rows.start, cols.stop - cols.start).transpose(1, 2, 0)
+
+
+def _tiles(width: int, height: int, spp: int) -> list[tuple[slice, slice]]:
+    """Tiles of at most BAND_SAMPLES samples: whole rows where they fit, else runs of columns,
+    so memory stays bounded for any width and spp."""
+    rows_per_tile = max(1, BAND_SAMPLES // (width * spp))
+    cols_per_tile = min(width, max(1, BAND_SAMPLES // spp))
+    return [(slice(i, min(i + rows_per_tile, height)), slice(j, min(j + cols_per_tile, width)))
+            for i in range(0, height, rows_per_tile) for j in range(0, width, cols_per_tile)]
+
+
+def render_samples(scene: Scene) -> SampleImage:
+    """Render ``scene`` natively, keeping every sample and its labels.
+
+    The label-aware comparison needs each sample, not only the pixels:
+    see :mod:`phongref.native.film` for the sample grid. Memory grows with
+    ``width·height·spp`` (about 20 bytes per sample plus 4 per light).
+
+    Returns
+    -------
+    SampleImage
+        Samples ``(H·k, W·k, 3)`` float32 and labels ``(H·k, W·k, 1 + L)``.
+    """
+    r = scene.render
+    memory.require_memory(memory.native_samples_bytes(r.width, r.height, r.spp, len(scene.lights)),
+                          f"a sample-by-sample native render of {r.width}×{r.height} at {r.spp} spp")
+    k = r.strata
+    geometry = Geometry(scene)
+    tables = ShadingTables.from_scene(scene)
+    n_labels = 1 + len(scene.lights)
+    samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
+    labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
+    for rows, cols in _tiles(r.width, r.height, r.spp):
+        radiance, lab = _trace_tile(scene, geometry, tables, rows, cols, labels=True)
+        nr, nc = rows.stop - rows.start, cols.stop - cols.start
+        # Camera order (b, a, row, col) → sample grid (row·k + b, col·k + a).
+        grid = (slice(rows.start * k, rows.stop * k), slice(cols.start * k, cols.stop * k))
+        samples[grid] = radiance.reshape(3, k, k, nr, nc).transpose(3, 1, 4, 2, 0).reshape(nr * k, nc * k, 3)
+        labels[grid] = lab.reshape(k, k, nr, nc, n_labels).transpose(2, 0, 3, 1, 4).reshape(
+            nr * k, nc * k, n_labels)
+    return SampleImage(samples, labels, k)
+
+
+def render(scene: Scene, *, threads: int | None = None,
+           progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+    """Render ``scene`` natively.
+
+    Parameters
+    ----------
+    scene
+        A validated scene.
+    threads
+        Worker threads (default: the number of CPUs, at most 8).
+    progress
+        Called as ``progress(rows_done, rows_total)`` after each band.
+
+    Returns
+    -------
+    numpy.ndarray
+        Linear RGB, float32, shape ``(height, width, 3)``, row 0 at the top.
+    """
+    r = scene.render
+    memory.require_memory(memory.native_render_bytes(r.width, r.height, r.spp, BAND_SAMPLES, threads),
+                          f"a native render of {r.width}×{r.height} at {r.spp} spp")
+    geometry = Geometry(scene)
+    tables = ShadingTables.from_scene(scene)
+    tiles = _tiles(r.width, r.height, r.spp)
+    image = np.empty((r.height, r.width, 3), dtype=f32)
+    threads = threads or min(os.cpu_count() or 1, 8)
+    rows_done = 0
+
+    def work(tile: tuple[slice, slice]) -> tuple[slice, slice]:
+        rows, cols = tile
+        image[rows, cols] = _render_tile(scene, geometry, tables, rows, cols)
+        return tile
+
+    def finished(tile: tuple[slice, slice]) -> None:
+        nonlocal rows_done
+        rows, cols = tile
+        if cols.stop == r.width:  # a row band is complete with its last tile
+            rows_done += rows.stop - rows.start
+            if progress is not None:
+                progress(rows_done, r.height)
+
+    if threads == 1 or len(tiles) == 1:
+        for tile in tiles:
+            finished(work(tile))
+        return image
+    with ThreadPoolExecutor(threads) as pool:
+        for tile in pool.map(work, tiles):
+            finished(tile)
+    return image

@@ -1,0 +1,96 @@
+"""The local model on a buffer of hits (Foley et al. eq. 16.15 plus emission)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from phongref import models
+from phongref.models import dot
+from phongref.native.hits import Hits
+from phongref.native.lights import fatt as light_fatt
+from phongref.native.lights import shadow_origins, shadowed
+from phongref.native.materials import ShadingTables, gather
+from phongref.native.shapes import Geometry
+from phongref.scene import DirectionalLight, Scene
+
+__all__ = ["shade"]
+
+f32 = np.float32
+
+
+def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | None = None,
+          seen: np.ndarray | None = None) -> np.ndarray:
+    """Radiance of each hit under the local model (Foley et al. eq. 16.15 plus emission).
+
+    ``I = ki + Ia·ka·Od + Σ_lights fatt·Ip·[kd·Od·(N·L) + ks·Os·(R·V)^n]``,
+    then depth cueing by the distance from the eye when the scene asks for
+    it. ``hits`` must all be valid. With ``scene.render.shadows`` a shadow ray
+    against ``geometry`` decides each light's visibility. R·V and N·H are
+    formed from dot products (:func:`~phongref.models.reflect_dot_view`), not
+    from R and H vectors.
+
+    ``seen``, when given, is an ``(N, L)`` bool array that receives, for each
+    hit and light, whether the light reaches it (N·L > 0 and not shadowed):
+    the labels of the label-aware comparison (:mod:`phongref.native.film`).
+    """
+    m = hits.material
+    N, V, P = hits.n, hits.v, hits.p
+    Od, Os = gather(tables.Od, m), gather(tables.Os, m)
+    kd, ks, n = gather(tables.kd, m), gather(tables.ks, m), gather(tables.n, m)
+    I = models.ambient(tables.Ia, gather(tables.ka, m), Od)
+    if tables.ki.any():
+        I += models.emission(gather(tables.ki, m))
+    blinn = gather(tables.blinn, m)
+    any_blinn, all_blinn = bool(blinn.any()), bool(blinn.all())
+    specular = bool(tables.ks.any())
+    N_dot_V = dot(N, V).astype(np.float64) if specular else None
+    shadows = scene.render.shadows and geometry is not None
+    if shadows:
+        origin = shadow_origins(P, N)
+    for j, light in enumerate(scene.lights):
+        Ip = np.asarray(light.intensity, f32)
+        if isinstance(light, DirectionalLight):
+            L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+            fatt = f32(1)
+        else:
+            to_light = np.asarray(light.position, f32) - P
+            # A light exactly on the surface has no direction: L = 0, no light.
+            dist = np.maximum(np.sqrt(dot(to_light, to_light)), f32(1e-12))
+            L = to_light / dist[:, None]
+            fatt = light_fatt(light, dist)
+        N_dot_L = dot(N, L)
+        if shadows:
+            N_dot_L = N_dot_L * ~shadowed(geometry, origin, light, hits.obj)
+        if seen is not None:
+            seen[:, j] = N_dot_L > 0
+        I += models.lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
+        if specular:
+            lobe = _lobe_cosine(N_dot_L, N_dot_V, dot(L, V), blinn, any_blinn, all_blinn)
+            I += models.phong_specular(Ip, ks, Os, lobe, n, N_dot_L, fatt)
+    cue = scene.depth_cue
+    if cue is not None:
+        so = models.depth_cue_factor(hits.t, cue.near, cue.far, cue.s_near, cue.s_far)
+        I = models.depth_cue(I, np.asarray(cue.colour, f32), so)
+    return I
+
+
+def _lobe_cosine(N_dot_L: np.ndarray, N_dot_V: np.ndarray, L_dot_V: np.ndarray, blinn,
+                 any_blinn: bool, all_blinn: bool) -> np.ndarray:
+    """R·V (Phong) or N·H (Blinn) per sample, from the three dot products.
+
+    The cosine is raised to n, which multiplies its relative rounding error by
+    n (hundreds): it is formed in float64 from the float32 dot products and
+    rounded once, which takes the native error at n = 108 from 8e-6 to 5e-6
+    of the image maximum (against a float64 evaluation).
+    """
+    N_dot_L = N_dot_L.astype(np.float64)
+    L_dot_V = L_dot_V.astype(np.float64)
+    if all_blinn:
+        lobe = models.halfway_dot_normal(N_dot_L, N_dot_V, L_dot_V)
+    else:
+        lobe = models.reflect_dot_view(N_dot_L, N_dot_V, L_dot_V)
+        if any_blinn:
+            lobe = np.where(blinn, models.halfway_dot_normal(N_dot_L, N_dot_V, L_dot_V), lobe)
+    return lobe.astype(f32)
+
+

@@ -1,0 +1,41 @@
+"""The scene description shared by both renderers: dataclasses and the TOML parser.
+
+:mod:`phongref.scene.model` holds the frozen dataclasses and the format's
+limits, :mod:`phongref.scene.parse` reads and validates scene files.
+"""
+
+from phongref.scene.model import (
+    LOBES,
+    MAX_ATTENUATION,
+    MAX_COORD,
+    MAX_EXPONENT,
+    MAX_RADIANCE,
+    MAX_SIZE,
+    MAX_SPP,
+    MIN_LENGTH,
+    OBJECT_TYPES,
+    RESERVED_OBJECT_TYPES,
+    RGB,
+    Attenuation,
+    Camera,
+    DepthCue,
+    DirectionalLight,
+    Light,
+    Material,
+    Object,
+    PointLight,
+    Rectangle,
+    RenderSettings,
+    Scene,
+    Sphere,
+    Vec3,
+)
+from phongref.scene.parse import MAX_FILE_BYTES, TOP_LEVEL_KEYS, load_scene, parse_scene, tomllib
+
+__all__ = [
+    "Attenuation", "Camera", "DepthCue", "DirectionalLight", "LOBES", "Light", "MAX_ATTENUATION",
+    "MAX_COORD", "MAX_EXPONENT", "MAX_RADIANCE", "MAX_SIZE", "MAX_SPP", "MIN_LENGTH", "Material",
+    "OBJECT_TYPES", "Object", "PointLight", "RESERVED_OBJECT_TYPES", "RGB", "Rectangle",
+    "RenderSettings", "Scene", "Sphere", "Vec3", "MAX_FILE_BYTES", "TOP_LEVEL_KEYS", "load_scene",
+    "parse_scene", "tomllib",
+]

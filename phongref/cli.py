@@ -461,5 +461,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
 
+def entry() -> None:
+    """The console script: :func:`main`, then exit with its code.
+
+    Once main has returned, the work is done and reported: a Ctrl-C during
+    the interpreter's shutdown (joining render threads, flushing files) is
+    ignored rather than killing the process with SIGINT.
+    """
+    import signal
+
+    code = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

@@ -27,14 +27,29 @@ class Hits:
         Distance along the (unit) ray, ``(N,)``.
     p
         Hit position, ``(N, 3)``.
-    n
-        Unit normal N, turned to face the viewer, ``(N, 3)``.
+    ng
+        Unit geometric normal as the surface defines it (a sphere's outward
+        normal, a rectangle's transformed +z, later a triangle's winding
+        normal), never flipped, ``(N, 3)``. Rays leave a surface along it.
+    ns
+        Unit shading normal, never flipped, ``(N, 3)``: the normal the models
+        use (the same array as ``ng`` for analytic shapes; interpolated for
+        smooth meshes).
+    front
+        ``(N,)`` bool: the ray arrived on the side ``ng`` faces (refraction
+        needs to know; nothing is lost by flipping).
     v
         Unit direction V from the hit towards the viewer, ``(N, 3)``.
     material
         Index into the scene's material table, ``(N,)``.
     obj
         Index of the object hit, ``(N,)``.
+    prim
+        Primitive (triangle) index within the object, ``(N,)``; -1 for
+        analytic shapes.
+    bary
+        Barycentrics ``(b1, b2)`` of the hit in its triangle, ``(N, 2)``, or
+        None where no mesh was hit.
     uv
         Surface parameterisation (Mitsuba's for each shape), ``(N, 2)``,
         when it was asked for (texture lookups), else None.
@@ -42,10 +57,22 @@ class Hits:
 
     t: np.ndarray
     p: np.ndarray
-    n: np.ndarray
+    ng: np.ndarray
+    ns: np.ndarray
+    front: np.ndarray
     v: np.ndarray
     material: np.ndarray
     obj: np.ndarray
+    prim: np.ndarray | None = None
+    bary: np.ndarray | None = None
     uv: np.ndarray | None = None
 
+    @property
+    def n(self) -> np.ndarray:
+        """The shading normal N turned to face the viewer (surfaces are two-sided), ``(N, 3)``."""
+        return self.ns * np.where(self.front, np.float32(1), np.float32(-1))[:, None]
 
+    @property
+    def side(self) -> np.ndarray:
+        """+1 where the ray hit the front (the side ``ng`` faces), -1 at the back, ``(N,)`` float32."""
+        return np.where(self.front, np.float32(1), np.float32(-1))

@@ -30,15 +30,18 @@ RAY_EPSILON = f32(2.0**-24 * 1500)
 SHADOW_EPSILON = f32(2.0**-24 * 15000)
 
 
-def shadow_origins(P: np.ndarray, N: np.ndarray) -> np.ndarray:
-    """Shadow-ray origins: off the surface along N by ``(1 + max|p|)·RayEpsilon``.
+def shadow_origins(P: np.ndarray, ng: np.ndarray, towards: np.ndarray) -> np.ndarray:
+    """Shadow-ray origins: off the surface along ±ng by ``(1 + max|p|)·RayEpsilon``.
 
-    This is Mitsuba's ``spawn_ray_to`` offset, so grazing shadow edges fall
-    the same way in both renderers. (Where N·L <= 0, the side N does not face
-    the light, the light adds nothing anyway.)
+    This is Mitsuba's ``spawn_ray_to`` offset (``offset_p``): along the
+    geometric normal, to the side the new ray ``towards`` leaves to, so
+    grazing shadow edges fall the same way in both renderers. Leaving along
+    the geometric normal, not the shading one, is what makes a coarse smooth
+    mesh shadow itself near its terminator, in Mitsuba as in Foley.
     """
     largest = np.maximum(np.maximum(np.abs(P[:, 0]), np.abs(P[:, 1])), np.abs(P[:, 2]))
-    return P + N * ((1 + largest) * RAY_EPSILON)[:, None]
+    side = np.where(dot(ng, towards) < 0, f32(-1), f32(1))
+    return P + ng * ((1 + largest) * RAY_EPSILON * side)[:, None]
 
 
 def shadowed(geometry: Geometry, origin: np.ndarray, light: DirectionalLight | PointLight,

@@ -45,8 +45,6 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     specular = bool(tables.ks.any())
     N_dot_V = dot(N, V).astype(np.float64) if specular else None
     shadows = scene.render.shadows and geometry is not None
-    if shadows:
-        origin = shadow_origins(P, N)
     for j, light in enumerate(scene.lights):
         Ip = np.asarray(light.intensity, f32)
         if isinstance(light, DirectionalLight):
@@ -60,6 +58,7 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             fatt = light_fatt(light, dist)
         N_dot_L = dot(N, L)
         if shadows:
+            origin = shadow_origins(P, hits.ng, L)
             N_dot_L = N_dot_L * ~shadowed(geometry, origin, light, hits.obj)
         if seen is not None:
             seen[:, j] = N_dot_L > 0
@@ -69,7 +68,9 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             I += models.phong_specular(Ip, ks, Os, lobe, n, N_dot_L, fatt)
     cue = scene.depth_cue
     if cue is not None:
-        so = models.depth_cue_factor(hits.t, cue.near, cue.far, cue.s_near, cue.s_far)
+        # The distance from the eye, not the ray's t (they differ after a bounce).
+        to_eye = P - np.asarray(scene.camera.origin, f32)
+        so = models.depth_cue_factor(np.sqrt(dot(to_eye, to_eye)), cue.near, cue.far, cue.s_near, cue.s_far)
         I = models.depth_cue(I, np.asarray(cue.colour, f32), so)
     return I
 

@@ -158,9 +158,10 @@ class Geometry:
                                    else (xy[0][idx][sel], xy[1][idx][sel]))
         if any(isinstance(obj, Sphere) for obj in self.objects):
             n *= (1 / np.sqrt(dot(n, n)))[:, None]
-        # Surfaces are two-sided: N faces the viewer (V = -d).
-        n *= (1 - 2 * (dot(n, d) > 0).astype(f32))[:, None]
-        return idx, Hits(t=t, p=p, n=n, v=-d, material=self.material[which], obj=which, uv=uv)
+        # Surfaces are two-sided; the record keeps n as defined and says which side was hit.
+        front = dot(n, d) <= 0
+        return idx, Hits(t=t, p=p, ng=n, ns=n, front=front, v=-d, material=self.material[which], obj=which,
+                         prim=np.full(idx.size, -1, dtype=np.int32), uv=uv)
 
     def _uv(self, i: int, p: np.ndarray, xy) -> np.ndarray:
         if isinstance(self.objects[i], Sphere):

@@ -46,7 +46,7 @@ def test_samples_sit_on_the_sample_grid():
     # the stratum centre, i.e. labelled "hit" exactly where that ray meets the sphere.
     scene = setups.load("diffuse").with_render(width=20, height=14, spp=9)
     s = render_samples(scene)
-    assert s.samples.shape == (42, 60, 3) and s.labels.shape == (42, 60, 2)
+    assert s.samples.shape == (42, 60, 3) and s.labels.shape == (42, 60, 3)
     np.testing.assert_allclose(s.image, render(scene), atol=2e-7)
     cam = scene.camera
     eye = np.array(cam.origin)
@@ -176,7 +176,7 @@ def test_flips_off_every_boundary_fail_even_when_few():
     scene = setups.load("diffuse").with_render(width=32, height=32, spp=1)
     native = render_samples(scene)
     other = SampleImage(native.samples.copy(), native.labels.copy(), native.k)
-    other.labels[16, 16, 1] ^= 1  # the light "unseen" at the sphere's centre ...
+    other.labels[16, 16, 2] ^= 1  # the light "unseen" at the sphere's centre ...
     other.samples[16, 16] *= 0.5  # ... and its value changed by it
     c = compare_samples("diffuse", native, other)
     assert c.flips.count == 1 and c.flips.off_edge == 1
@@ -216,7 +216,7 @@ def test_a_label_that_changes_no_value_is_not_a_flip():
     scene = setups.load("multiple_lights").with_render(width=40, height=30, spp=4)
     native = render_samples(scene)
     other = SampleImage(native.samples.copy(), native.labels.copy(), native.k)
-    other.labels[::3, ::3, 1] ^= 1  # every ninth sample's first light, values untouched
+    other.labels[::3, ::3, 2] ^= 1  # every ninth sample's first light, values untouched
     c = compare_samples("multiple_lights", native, other)
     assert c.passed and c.flips.count == 0
 

@@ -74,7 +74,7 @@ CASES = [
     ("bad-light-type", ["lights", 0, "type"], "spot", "lights[0].type", "point, directional"),
     ("bad-attenuation", ["lights", 0, "attenuation"], "linear", "lights[0].attenuation", "inverse_square"),
     ("zero-attenuation", ["lights", 0, "attenuation"], [0.0, 0.0, 0.0], "lights[0].attenuation", "not all be 0"),
-    ("mesh-reserved", ["objects", 0], {"type": "mesh", "material": "m"}, "objects[0].type", "not supported yet"),
+    ("mesh-without-geometry", ["objects", 0], {"type": "mesh", "material": "m"}, "objects[0]", "exactly one of file"),
     ("bad-object-type", ["objects", 0, "type"], "torus", "objects[0].type", "sphere, rectangle"),
     ("singular-transform", ["objects", 0], {"type": "rectangle", "material": "m",
                                             "transform": [{"scale": [1.0, 0.0, 1.0]}]},

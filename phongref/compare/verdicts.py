@@ -24,6 +24,9 @@ from phongref.errors import PhongrefError
 from phongref.native.film import SampleImage, box_filter, label_boundary
 from phongref.scene import Scene
 
+#: The label column of the triangle hit (phongref.native.film).
+PRIM_LABEL = 1
+
 __all__ = ["AGAINST", "Comparison", "EdgeFlips", "compare_images", "compare_samples", "compare_setup",
            "edge_flips"]
 
@@ -156,8 +159,13 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
     # A label that differs while the value agrees decided nothing (e.g. a light in the
     # plane of a surface, where N·L ≈ 0 flips either way but adds ≈ 0): not a flip.
     flipped = (native.labels != reference.labels).any(axis=-1) & (diff > FLIP_TOLERANCE * peak)
-    edge = label_boundary(native.labels)
+    # Edge samples: on a boundary of the object hit or of a light's visibility. A mesh's
+    # triangle edges are everywhere on it: they do not make a sample an edge sample, but
+    # a flip next to one (a ray slipping between two triangles in one renderer) is on an edge.
+    no_prim = [c for c in range(native.labels.shape[-1]) if c != PRIM_LABEL]
+    edge = label_boundary(native.labels[..., no_prim])
     on_edge = edge & ~flipped
+    edge = edge | label_boundary(native.labels[..., PRIM_LABEL:PRIM_LABEL + 1])
     worst = float(diff[on_edge].max()) if on_edge.any() else 0.0
     edge_max_rel = worst / peak if peak > 0 else (0.0 if worst == 0 else math.inf)
     k = native.k

@@ -12,7 +12,7 @@ from phongref.interrupts import deferred_interrupts
 from phongref.memory import mitsuba_render_bytes, require_memory
 from phongref.mitsuba.variant import FAST_VARIANT, choose_variant, in_probe, probe_variant
 from phongref.native.film import SampleImage
-from phongref.scene import Scene
+from phongref.scene import MeshObject, Scene
 
 __all__ = ["set_variant", "render_mitsuba", "render_mitsuba_samples", "load_mitsuba_scene"]
 
@@ -93,13 +93,15 @@ def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int =
     from phongref.mitsuba.translate import to_mitsuba_dict, translate
 
     r = scene.render
-    require_memory(mitsuba_render_bytes(r.width * r.strata, r.height * r.strata, 1, 1 + len(scene.lights)),
+    require_memory(mitsuba_render_bytes(r.width * r.strata, r.height * r.strata, 1, 2 + len(scene.lights)),
                    f"a sample-by-sample Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
     set_variant(variant)
     mi = _import_mitsuba()
     k = scene.render.strata
     tree = translate(scene)
     tree["integrator"]["label_lights"] = len(scene.lights)
+    tree["integrator"]["label_meshes"] = ",".join(
+        f"object_{i}" for i, obj in enumerate(scene.objects) if isinstance(obj, MeshObject))
     film = tree["sensor"]["film"]
     film["width"], film["height"] = scene.render.width * k, scene.render.height * k
     tree["sensor"]["sampler"]["sample_count"] = 1

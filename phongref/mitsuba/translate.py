@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from phongref.mitsuba.plugins import BSDF_NAME, INTEGRATOR_NAME
-from phongref.scene import DirectionalLight, PointLight, Rectangle, Scene, Sphere
+from phongref.scene import DirectionalLight, MeshObject, PointLight, Rectangle, Scene, Sphere
 
 __all__ = ["Rgb", "Point", "Vector", "LookAt", "Steps", "Ref", "translate", "to_mitsuba_dict",
            "material_id", "light_id"]
@@ -57,6 +57,21 @@ class Steps:
     (``<transform>`` with one child per step)."""
 
     steps: tuple[tuple[str, object], ...]
+
+
+@dataclass(frozen=True, eq=False)
+class MeshData:
+    """A triangle mesh handed to Mitsuba as arrays (``mi.Mesh``), with its BSDF's properties.
+
+    Mitsuba's own OBJ loader would re-index the vertices (one per distinct
+    v/vt/vn), so the mesh goes in as the very arrays the native renderer uses.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray | None
+    bsdf: dict
 
 
 @dataclass(frozen=True)
@@ -177,6 +192,9 @@ def translate(scene: Scene) -> dict[str, Any]:
         elif isinstance(obj, Rectangle):
             tree[f"object_{i}"] = {"type": "rectangle", "to_world": Steps(obj.steps),
                                    "bsdf": bsdf}
+        elif isinstance(obj, MeshObject):
+            tree[f"object_{i}"] = MeshData(obj.vertices, obj.faces, obj.normals, obj.uvs,
+                                           dict(tree[material_id(obj.material)]))
     return tree
 
 
@@ -217,4 +235,31 @@ def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
             return {"type": "ref", "id": value.id}
         return value
 
-    return convert(tree)
+    out = {k: convert(v) for k, v in tree.items() if not isinstance(v, MeshData)}
+    for key, value in tree.items():
+        if isinstance(value, MeshData):
+            out[key] = _mesh(key, value, mi.load_dict(convert(value.bsdf)))
+    return out
+
+
+def _mesh(name: str, data: MeshData, bsdf):
+    """``mi.Mesh`` from arrays (Mitsuba 3.9.1's API), its shape id ``name``."""
+    import mitsuba as mi
+
+    props = mi.Properties()
+    props["bsdf"] = bsdf
+    mesh = mi.Mesh(name, data.vertices.shape[0], data.faces.shape[0], props=props,
+                   has_vertex_normals=True, has_vertex_texcoords=data.uvs is not None)
+    params = mi.traverse(mesh)
+
+    def array(key: str, values: np.ndarray):
+        # A copy: in the llvm variants mi.Float(ndarray) shares the numpy memory.
+        params[key] = type(params[key])(np.ascontiguousarray(values).ravel().copy())
+
+    array("vertex_positions", data.vertices.astype(np.float32))
+    array("faces", data.faces.astype(np.uint32))
+    array("vertex_normals", data.normals.astype(np.float32))
+    if data.uvs is not None:
+        array("vertex_texcoords", data.uvs.astype(np.float32))
+    params.update()
+    return mesh

@@ -13,8 +13,11 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from phongref.errors import PhongrefError
 from phongref.image import atomic_path
-from phongref.mitsuba.translate import LookAt, Point, Ref, Rgb, Steps, Vector
+from phongref.mitsuba.translate import LookAt, MeshData, Point, Ref, Rgb, Steps, Vector
 
 __all__ = ["to_xml", "write_xml"]
 
@@ -25,7 +28,7 @@ _TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
                "sampler": "sampler", "rfilter": "rfilter"}
 #: Tag of a top-level plugin by its type.
 _TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "sphere": "shape", "rectangle": "shape",
-                "classic_phong": "bsdf"}
+                "ply": "shape", "classic_phong": "bsdf"}
 
 
 def _num(x: float) -> str:
@@ -91,20 +94,54 @@ def _plugin(parent: ET.Element, key: str, plugin: dict[str, Any], top_level: boo
             _property(el, name, value)
 
 
-def to_xml(tree: dict[str, Any], comment: str | None = None) -> str:
-    """The Mitsuba XML text of a translated scene tree."""
+def to_xml(tree: dict[str, Any], comment: str | None = None,
+           mesh_files: dict[str, str] | None = None) -> str:
+    """The Mitsuba XML text of a translated scene tree.
+
+    A mesh is referenced as a PLY file: ``mesh_files`` maps its key to the
+    file name (:func:`write_xml` writes them).
+    """
     root = ET.Element("scene", version="3.0.0")
     if comment:
         root.append(ET.Comment(f" {comment} "))
     for key, value in tree.items():
-        if key != "type":
-            _plugin(root, key, value, top_level=True)
+        if key == "type":
+            continue
+        if isinstance(value, MeshData):
+            if not mesh_files or key not in mesh_files:
+                raise PhongrefError("exporting a scene with meshes needs write_xml, which writes each "
+                                    "mesh as a PLY file beside the XML")
+            plugin = {"type": "ply", "filename": mesh_files[key], "face_normals": False,
+                      "bsdf": value.bsdf}
+            _plugin(root, key, plugin, top_level=True)
+            continue
+        _plugin(root, key, value, top_level=True)
     ET.indent(root, space="    ")
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
 def write_xml(path: str | Path, tree: dict[str, Any], comment: str | None = None) -> None:
-    """Write :func:`to_xml` to ``path`` atomically."""
-    text = to_xml(tree, comment)
+    """Write :func:`to_xml` to ``path`` atomically, each mesh as ``STEM.KEY.ply`` beside it."""
+    path = Path(path)
+    mesh_files = {}
+    for key, value in tree.items():
+        if isinstance(value, MeshData):
+            mesh_files[key] = f"{path.stem}.{key}.ply"
+            write_ply(path.parent / mesh_files[key], value)
+    text = to_xml(tree, comment, mesh_files)
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def write_ply(path: Path, mesh: MeshData) -> None:
+    """A binary little-endian PLY of the mesh: float32 positions and normals (and uvs), uint32 faces."""
+    names = ["x", "y", "z", "nx", "ny", "nz"] + (["u", "v"] if mesh.uvs is not None else [])
+    columns = [mesh.vertices, mesh.normals] + ([mesh.uvs] if mesh.uvs is not None else [])
+    vertex = np.ascontiguousarray(np.concatenate(columns, axis=1), dtype="<f4")
+    faces = np.empty(len(mesh.faces), dtype=[("n", "u1"), ("f", "<u4", (3,))])
+    faces["n"], faces["f"] = 3, mesh.faces
+    header = ["ply", "format binary_little_endian 1.0", f"element vertex {len(vertex)}",
+              *(f"property float {n}" for n in names), f"element face {len(faces)}",
+              "property list uchar uint vertex_indices", "end_header", ""]
+    with atomic_path(path) as tmp:
+        tmp.write_bytes("\n".join(header).encode("ascii") + vertex.tobytes() + faces.tobytes())

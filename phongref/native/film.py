@@ -22,10 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SampleImage", "box_filter", "label_boundary", "NO_OBJECT"]
+__all__ = ["SampleImage", "box_filter", "label_boundary", "NO_OBJECT", "LABEL_LIGHTS"]
 
-#: The object label of a sample whose camera ray hit nothing.
+#: The object (and primitive) label of a sample whose camera ray hit nothing.
 NO_OBJECT = -1
+#: Label columns: 0 the object, 1 the primitive (triangle) within it, from
+#: LABEL_LIGHTS on one per light.
+LABEL_LIGHTS = 2
 
 
 def box_filter(samples: np.ndarray, k: int) -> np.ndarray:
@@ -37,7 +40,12 @@ def box_filter(samples: np.ndarray, k: int) -> np.ndarray:
 
 
 def label_boundary(labels: np.ndarray) -> np.ndarray:
-    """Samples with a neighbour (of 8) whose labels differ, ``(H, W, L)`` → ``(H, W)`` bool."""
+    """Samples with a neighbour (of 8) whose labels differ, ``(H, W, L)`` → ``(H, W)`` bool.
+
+    Pass a subset of the label columns to find the boundaries of those facts
+    only (e.g. everything but the triangle, whose edges are everywhere on a
+    mesh).
+    """
     h, w = labels.shape[:2]
     padded = np.pad(labels, ((1, 1), (1, 1), (0, 0)), mode="edge")
     edge = np.zeros((h, w), dtype=bool)
@@ -59,8 +67,9 @@ class SampleImage:
         Linear RGB radiance of every sample on the sample grid,
         ``(H·k, W·k, 3)`` float32.
     labels
-        ``(H·k, W·k, 1 + L)`` int32: the index of the object the camera ray
-        hit (:data:`NO_OBJECT` for none), then for each of the scene's L
+        ``(H·k, W·k, 2 + L)`` int32: the index of the object the camera ray
+        hit (:data:`NO_OBJECT` for none), the triangle of a mesh it hit (-1
+        for analytic shapes and misses), then for each of the scene's L
         lights 1 where it lights the sample (N·L > 0 and, with shadows, the
         shadow ray reaches it), else 0.
     k

@@ -69,8 +69,16 @@ class Hits:
 
     @property
     def n(self) -> np.ndarray:
-        """The shading normal N turned to face the viewer (surfaces are two-sided), ``(N, 3)``."""
-        return self.ns * np.where(self.front, np.float32(1), np.float32(-1))[:, None]
+        """The shading normal N turned to face the viewer, ``(N, 3)``.
+
+        Surfaces are two-sided: where ``ns·V < 0`` N is ``-ns`` (Mitsuba's
+        ``classic_phong`` mirrors its shading frame the same way). On a
+        smooth mesh ns and ng can disagree about the viewer's side near a
+        silhouette; the shading normal decides.
+        """
+        ns, v = self.ns, self.v
+        facing = ns[:, 0] * v[:, 0] + ns[:, 1] * v[:, 1] + ns[:, 2] * v[:, 2]
+        return ns * np.where(facing < 0, np.float32(-1), np.float32(1))[:, None]
 
     @property
     def side(self) -> np.ndarray:

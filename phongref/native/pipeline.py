@@ -17,7 +17,7 @@ import numpy as np
 
 from phongref import memory
 from phongref.native.camera import primary_rays
-from phongref.native.film import NO_OBJECT, SampleImage
+from phongref.native.film import LABEL_LIGHTS, NO_OBJECT, SampleImage
 from phongref.native.materials import ShadingTables
 from phongref.native.shading import shade
 from phongref.native.shapes import Geometry
@@ -35,7 +35,7 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: s
                 labels: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
     """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, and their labels.
 
-    Labels (``(N, 1 + L)`` int32, see :class:`~phongref.native.film.SampleImage`)
+    Labels (``(N, 2 + L)`` int32, see :class:`~phongref.native.film.SampleImage`)
     are only gathered when asked for.
     """
     r = scene.render
@@ -52,10 +52,11 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: s
             radiance[:, idx] = shade(hits, scene, tables, geometry, seen).T
     if not labels:
         return radiance, None
-    lab = np.zeros((count, 1 + len(scene.lights)), dtype=np.int32)
-    lab[:, 0] = NO_OBJECT
+    lab = np.zeros((count, LABEL_LIGHTS + len(scene.lights)), dtype=np.int32)
+    lab[:, :LABEL_LIGHTS] = NO_OBJECT
     lab[idx, 0] = hits.obj
-    lab[idx, 1:] = seen
+    lab[idx, 1] = hits.prim
+    lab[idx, LABEL_LIGHTS:] = seen
     return radiance, lab
 
 
@@ -87,7 +88,7 @@ def render_samples(scene: Scene) -> SampleImage:
     Returns
     -------
     SampleImage
-        Samples ``(H·k, W·k, 3)`` float32 and labels ``(H·k, W·k, 1 + L)``.
+        Samples ``(H·k, W·k, 3)`` float32 and labels ``(H·k, W·k, 2 + L)``.
     """
     r = scene.render
     memory.require_memory(memory.native_samples_bytes(r.width, r.height, r.spp, len(scene.lights)),
@@ -95,7 +96,7 @@ def render_samples(scene: Scene) -> SampleImage:
     k = r.strata
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
-    n_labels = 1 + len(scene.lights)
+    n_labels = LABEL_LIGHTS + len(scene.lights)
     samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
     labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
     for rows, cols in _tiles(r.width, r.height, r.spp):

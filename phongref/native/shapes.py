@@ -12,11 +12,13 @@ interleaved xyz.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from phongref.models import dot
 from phongref.native.hits import Hits
-from phongref.scene import Object, Rectangle, Scene, Sphere
+from phongref.scene import MeshObject, Object, Rectangle, Scene, Sphere
 
 __all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_outer", "vec_take"]
 
@@ -80,6 +82,33 @@ def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray
     return np.where(hit, t, _NO_HIT).astype(f32, copy=False), x, y
 
 
+@dataclass(frozen=True)
+class _MeshPrep:
+    """A mesh ready for ray casting: its BVH, face normals and vertex normals."""
+
+    bvh: object
+    face_normals: np.ndarray  # (F, 3) unit, from the winding (the geometric normal)
+    normals: np.ndarray  # (V, 3) unit vertex normals
+    faces: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: MeshObject) -> _MeshPrep:
+        from phongref.native.bvh import build_bvh
+
+        v = mesh.vertices.astype(np.float64)
+        f = mesh.faces
+        cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+        face_normals = (cross / np.linalg.norm(cross, axis=1, keepdims=True)).astype(f32)
+        return cls(build_bvh(mesh.vertices, mesh.faces), face_normals, mesh.normals, f)
+
+    def shading_normals(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """Phong's interpolated normal ``normalize(Σ b_i·n_i)`` (as Mitsuba forms it), ``(n, 3)``."""
+        corners = self.normals[self.faces[prim]]  # (n, 3, 3)
+        b1, b2 = bary[:, 0:1], bary[:, 1:2]
+        ns = (1 - b1 - b2) * corners[:, 0] + b1 * corners[:, 1] + b2 * corners[:, 2]
+        return ns / np.sqrt(dot(ns, ns))[:, None]
+
+
 class Geometry:
     """The scene's shapes, prepared for ray casting (inverse matrices, normals)."""
 
@@ -96,13 +125,24 @@ class Geometry:
                 # Normals transform with the inverse transpose.
                 n = to_local[:3, :3].T @ np.array([0.0, 0.0, 1.0])
                 self._prep.append((to_local, (n / np.linalg.norm(n)).astype(f32)))
+            elif isinstance(obj, MeshObject):
+                self._prep.append(_MeshPrep.of(obj))
             else:  # pragma: no cover - the parser rejects other types
                 raise TypeError(f"unsupported object {obj!r}")
 
-    def _intersect(self, i: int, o: np.ndarray, d: np.ndarray):
-        if isinstance(self.objects[i], Sphere):
+    def _intersect(self, i: int, o: np.ndarray, d: np.ndarray, t_max: np.ndarray | float = np.inf,
+                   any_hit: bool = False):
+        """Hits of object i: ``t`` (inf on a miss) and what the hit record needs of it."""
+        obj = self.objects[i]
+        if isinstance(obj, Sphere):
             center, radius = self._prep[i]
             return intersect_sphere(o, d, center, radius), None
+        if isinstance(obj, MeshObject):
+            bvh = self._prep[i].bvh
+            if any_hit:
+                return np.where(bvh.occluded(o, d, t_max), f32(0), _NO_HIT), None
+            t, prim, b1, b2 = bvh.intersect(o, d)
+            return t, (prim, b1, b2)
         t, x, y = intersect_rectangle(o, d, self._prep[i][0])
         return t, (x, y)
 
@@ -145,26 +185,50 @@ class Geometry:
         p = o + d * t[:, None]
         n = np.zeros((3, idx.size), dtype=f32).T
         uv = np.zeros((idx.size, 2), dtype=f32) if want_uv else None
+        prim = np.full(idx.size, -1, dtype=np.int32)
+        meshes = [i for i, obj in enumerate(self.objects) if isinstance(obj, MeshObject)]
+        bary = np.zeros((idx.size, 2), dtype=f32) if meshes else None
         for i, obj in enumerate(self.objects):
             sel = which == i
             if isinstance(obj, Sphere):
                 center, radius = self._prep[i]
                 n += (p - center) * sel[:, None]
+            elif isinstance(obj, MeshObject):
+                if sel.any():
+                    rows = np.flatnonzero(sel)
+                    tri, b1, b2 = (a[idx[rows]] for a in local[i])
+                    prim[rows], bary[rows, 0], bary[rows, 1] = tri, b1, b2
+                    n[rows] = self._prep[i].face_normals[tri]
             else:
                 n += vec_outer(sel, self._prep[i][1])
             if uv is not None and sel.any():
                 xy = local.get(i)
-                uv[sel] = self._uv(i, p[sel], None if xy is None
-                                   else (xy[0][idx][sel], xy[1][idx][sel]))
+                uv[sel] = self._uv(i, p[sel], None if xy is None or isinstance(obj, MeshObject)
+                                   else (xy[0][idx][sel], xy[1][idx][sel]), prim[sel], bary)
         if any(isinstance(obj, Sphere) for obj in self.objects):
-            n *= (1 / np.sqrt(dot(n, n)))[:, None]
-        # Surfaces are two-sided; the record keeps n as defined and says which side was hit.
+            spheres = np.isin(which, [i for i, o in enumerate(self.objects) if isinstance(o, Sphere)])
+            n[spheres] *= (1 / np.sqrt(dot(n[spheres], n[spheres])))[:, None]
+        ns = n
+        if meshes:
+            ns = n.copy()
+            for i in meshes:
+                rows = np.flatnonzero(which == i)
+                if rows.size:
+                    ns[rows] = self._prep[i].shading_normals(prim[rows], bary[rows])
+        # Surfaces are two-sided; the record keeps the normals as defined and says which side was hit.
         front = dot(n, d) <= 0
-        return idx, Hits(t=t, p=p, ng=n, ns=n, front=front, v=-d, material=self.material[which], obj=which,
-                         prim=np.full(idx.size, -1, dtype=np.int32), uv=uv)
+        return idx, Hits(t=t, p=p, ng=n, ns=ns, front=front, v=-d, material=self.material[which], obj=which,
+                         prim=prim, bary=bary, uv=uv)
 
-    def _uv(self, i: int, p: np.ndarray, xy) -> np.ndarray:
-        if isinstance(self.objects[i], Sphere):
+    def _uv(self, i: int, p: np.ndarray, xy, prim: np.ndarray, bary: np.ndarray | None) -> np.ndarray:
+        obj = self.objects[i]
+        if isinstance(obj, MeshObject):
+            if obj.uvs is None:
+                return np.zeros((p.shape[0], 2), dtype=f32)
+            corners = obj.uvs[obj.faces[prim]]  # (n, 3, 2)
+            b1, b2 = bary[:, 0][..., None], bary[:, 1][..., None]
+            return (1 - b1 - b2) * corners[:, 0] + b1 * corners[:, 1] + b2 * corners[:, 2]
+        if isinstance(obj, Sphere):
             center, radius = self._prep[i]
             q = (p - center) / radius
             # Mitsuba's sphere: u = φ/2π, v = θ/π with θ measured from +z.
@@ -183,10 +247,14 @@ class Geometry:
         ``start`` is the object each ray leaves from, when known. Spheres and
         rectangles are convex or flat: a ray leaving one towards the side its
         normal faces cannot meet it again, so that object is skipped for those
-        rays (compacting them out when they are many).
+        rays (compacting them out when they are many). A mesh is not convex:
+        its shadow rays are traced against it too (any hit, through its BVH).
         """
         blocked = np.zeros(np.broadcast_shapes(o.shape, d.shape)[:-1], dtype=bool)
-        for i in range(len(self.objects)):
+        for i, obj in enumerate(self.objects):
+            if isinstance(obj, MeshObject):
+                blocked |= self._intersect(i, o, d, t_max, any_hit=True)[0] < _NO_HIT
+                continue
             if start is not None:
                 own = start == i
                 if own.mean() > 0.25:

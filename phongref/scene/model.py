@@ -31,6 +31,7 @@ __all__ = [
     "Material",
     "Sphere",
     "Rectangle",
+    "MeshObject",
     "Object",
     "Scene",
 ]
@@ -41,7 +42,7 @@ Vec3 = tuple[float, float, float]
 LOBES = ("phong", "blinn")
 #: Largest samples per pixel (256²): one pixel's samples must fit a render tile.
 MAX_SPP = 65536
-OBJECT_TYPES = ("sphere", "rectangle")
+OBJECT_TYPES = ("sphere", "rectangle", "mesh")
 #: Largest image width and height: 16384² float32 RGB is already 3 GiB; more
 #: is a typo, not a reference render (and memory is checked before rendering).
 MAX_SIZE = 16384
@@ -66,7 +67,7 @@ MAX_RADIANCE = 1e6
 MAX_EXPONENT = 1e6
 MAX_ATTENUATION = 1e6
 #: Object types the format reserves for later issues.
-RESERVED_OBJECT_TYPES = {"mesh": "triangle meshes"}
+RESERVED_OBJECT_TYPES: dict[str, str] = {}
 
 
 @dataclass(frozen=True)
@@ -201,7 +202,40 @@ class Rectangle:
         return np.array(self.to_world, dtype=np.float64)
 
 
-Object = Sphere | Rectangle
+#: How a mesh is shaded (Foley et al. §16.2.3–16.2.5): one intensity per
+#: triangle, intensities interpolated from the vertices, or normals
+#: interpolated and the model evaluated at every point.
+SHADING_MODES = ("flat", "gouraud", "phong")
+
+
+@dataclass(frozen=True, eq=False)
+class MeshObject:
+    """A triangle mesh in world space: the file's or generator's mesh moved by its transform.
+
+    ``vertices`` ``(V, 3)`` and unit ``normals`` ``(V, 3)`` are float32 world
+    coordinates (normals moved by the inverse transpose), ``faces`` ``(F, 3)``
+    int32 (counter-clockwise = front), ``uvs`` ``(V, 2)`` or None. Both
+    renderers receive these same arrays. ``source`` names the file or the
+    generator; ``steps`` are the transform steps as for a rectangle.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray | None
+    material: str
+    shading: Literal["flat", "gouraud", "phong"] = "phong"
+    source: str = ""
+    steps: tuple[tuple[str, Any], ...] = ()
+    type: Literal["mesh"] = "mesh"
+
+    @property
+    def triangle_count(self) -> int:
+        """The number of triangles."""
+        return int(self.faces.shape[0])
+
+
+Object = Sphere | Rectangle | MeshObject
 
 
 @dataclass(frozen=True)

@@ -34,12 +34,14 @@ from phongref.scene.model import (
     OBJECT_TYPES,
     RESERVED_OBJECT_TYPES,
     RGB,
+    SHADING_MODES,
     Attenuation,
     Camera,
     DepthCue,
     DirectionalLight,
     Light,
     Material,
+    MeshObject,
     Object,
     PointLight,
     Rectangle,
@@ -372,12 +374,58 @@ def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
     obj: Object
     if kind == "sphere":
         obj = Sphere(t.vector("center"), t.length("radius"), material)
-    else:
+    elif kind == "rectangle":
         steps = _parse_transform(t)
         obj = Rectangle(tuple(tuple(float(x) for x in row) for row in compose(steps)), material,
                         tuple(steps))
+    else:
+        obj = _parse_mesh(t, material)
     t.finish()
     return obj
+
+
+#: Shading modes the renderers implement so far (the rest are refused, naming the key).
+IMPLEMENTED_SHADING = ("phong",)
+
+
+def _parse_mesh(t: _Table, material: str) -> MeshObject:
+    """A ``type = "mesh"`` object: ``file`` or ``generate``, ``shading``, ``transform``."""
+    from phongref.scene import meshes
+
+    shading = t.string("shading", "phong", choices=SHADING_MODES)
+    if shading not in IMPLEMENTED_SHADING:
+        raise t.error("shading", f"{shading!r} shading is not implemented yet; "
+                      f"implemented: {', '.join(IMPLEMENTED_SHADING)}")
+    has_file, has_gen = t.has("file"), t.has("generate")
+    if has_file == has_gen:
+        raise t.error(None, "a mesh needs exactly one of file (an OBJ or PLY file) or generate")
+    try:
+        if has_file:
+            name = t.string("file")
+            base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
+            path = Path(name) if Path(name).is_absolute() else base / name
+            mesh = meshes.load_mesh(path)
+        else:
+            gen = t.table("generate")
+            params = {k: v for k, v in gen.data.items() if k != "kind"}
+            kind = gen.string("kind", choices=tuple(meshes.GENERATORS))
+            gen.used.update(params)
+            mesh = meshes.generate(kind, **params)
+    except meshes.MeshError as exc:
+        if has_file:  # the mesh file's own problem, named by the file
+            raise t.error("file", str(exc)) from None
+        raise t.error(f"generate.{exc.key}" if exc.key else "generate", exc.problem) from None
+    steps = _parse_transform(t)
+    matrix = np.asarray(compose(steps), dtype=np.float64)
+    vertices = mesh.vertices.astype(np.float64) @ matrix[:3, :3].T + matrix[:3, 3]
+    # Normals move with the inverse transpose, then are made unit again.
+    normals = mesh.normals.astype(np.float64) @ np.linalg.inv(matrix[:3, :3])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    if np.abs(vertices).max() > MAX_COORD:
+        raise t.error("transform", f"moves the mesh beyond ±{MAX_COORD:g} (float32 would lose it)")
+    return MeshObject(vertices=vertices.astype(np.float32), faces=mesh.faces.astype(np.int32),
+                      normals=normals.astype(np.float32), uvs=mesh.uvs, material=material, shading=shading,
+                      source=str(mesh.source), steps=tuple(steps))
 
 
 #: The keys of a scene file's top level.

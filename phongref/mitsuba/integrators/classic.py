@@ -37,7 +37,9 @@ def define() -> type:
         - ``label_lights`` (int): when given, the number of lights L, and each
           sample also returns its labels as AOVs (see ``phongref.native.film``):
           ``obj``, the index of the object hit (-1 for none, read off the
-          shape's id ``object_<i>``), and ``sees_<j>`` for each light, 1 where
+          shape's id ``object_<i>``), ``prim``, the triangle hit on one of the
+          meshes listed in ``label_meshes`` (comma-separated shape ids; -1
+          elsewhere), and ``sees_<j>`` for each light, 1 where
           light ``light_<j>`` reaches the sample (N·L > 0 and, with shadows,
           the shadow ray is not blocked), else 0.
         """
@@ -61,6 +63,7 @@ def define() -> type:
                     c1, c2, c3 = (float(x) for x in props[key])
                     self.fatt[emitter] = (c1, c2, c3, bool(props.get(f"fatt_clamp_{emitter}", False)))
             self.label_lights = int(props.get("label_lights", -1))
+            self.label_meshes = set(filter(None, str(props.get("label_meshes", "")).split(",")))
 
         def _light(self, scene, emitter, si, bsdf, ctx, active):
             ds, spec = emitter.sample_direction(si, mi.Point2f(0.5), active)
@@ -87,10 +90,11 @@ def define() -> type:
             return dr.select(active, contrib, 0.0), sees
 
         def _labels(self, scene, si, valid, seen):
-            """The sample's labels as AOVs: object index, then one 0/1 per light."""
+            """The sample's labels as AOVs: object index, triangle index, then one 0/1 per light."""
             if self.label_lights < 0:
                 return []
             obj = mi.Float(-1.0)
+            prim = mi.Float(-1.0)
             for shape in scene.shapes():
                 index = float(shape.id().rsplit("_", 1)[1])
                 if dr.is_jit_v(mi.Float):
@@ -98,8 +102,10 @@ def define() -> type:
                 else:  # scalar: the shape itself (None on a miss)
                     hit = bool(valid) and si.shape is not None and si.shape.id() == shape.id()
                 obj = dr.select(hit, index, obj)
-            return [obj] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
-                            for j in range(self.label_lights)]
+                if shape.id() in self.label_meshes:  # Mitsuba's rectangle is a mesh too: not these
+                    prim = dr.select(hit, mi.Float(si.prim_index), prim)
+            return [obj, prim] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
+                                  for j in range(self.label_lights)]
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
             si = scene.ray_intersect(ray, active)
@@ -127,7 +133,7 @@ def define() -> type:
         def aov_names(self):
             if self.label_lights < 0:
                 return []
-            return ["obj"] + [f"sees_{j}" for j in range(self.label_lights)]
+            return ["obj", "prim"] + [f"sees_{j}" for j in range(self.label_lights)]
 
         def to_string(self):
             return f"ClassicIntegrator[Ia={self.Ia}, shadows={self.shadows}, depth_cue={self.depth_cue}]"

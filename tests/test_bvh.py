@@ -1,0 +1,565 @@
+"""phongref.native.bvh against independent truths: brute force over all triangles, geometry, invariants.
+
+The brute force below is a plain numpy Möller–Trumbore over every (ray, triangle)
+pair in float32, written from the algorithm, not from the BVH's code: the BVH must
+find the same nearest hit (t to 1e-5, the face wherever the nearest t is not
+tied) and the same occlusion. Rays come in packets in the BVH (16 rays with the
+same direction signs trace together, others one by one), so every case is run
+with rays that share an origin and an octant as well as with scattered ones.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from phongref.native.bvh import BVH, build_bvh
+
+SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+REL = 1e-5
+
+
+# --------------------------------------------------------------------------------------------------
+# Independent truths
+
+
+def brute_force(vertices, faces, o, d, t_max=np.inf):
+    """Nearest hit over all triangles: (t, face, b1, b2, t of the nearest hit on another face)."""
+    v = np.asarray(vertices, np.float32)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    o, d = np.broadcast_arrays(np.asarray(o, np.float32).reshape(-1, 3), np.asarray(d, np.float32).reshape(-1, 3))
+    t_max = np.broadcast_to(np.asarray(t_max, np.float32).reshape(-1), d.shape[:1])
+    n = d.shape[0]
+    best = np.full(n, np.inf, np.float32)
+    face = np.full(n, -1, np.int64)
+    b1 = np.zeros(n, np.float32)
+    b2 = np.zeros(n, np.float32)
+    second = np.full(n, np.inf, np.float32)
+    rows = np.arange(n)
+    for s in range(0, len(f), 512):
+        p0 = v[f[s:s + 512, 0]][None]
+        e1 = v[f[s:s + 512, 1]][None] - p0
+        e2 = v[f[s:s + 512, 2]][None] - p0
+        dd, oo = d[:, None], o[:, None]
+        with np.errstate(all="ignore"):
+            pvec = _cross(dd, e2)
+            inv = np.float32(1) / _dot(e1, pvec)
+            tvec = oo - p0
+            u = _dot(tvec, pvec) * inv
+            qvec = _cross(tvec, e1)
+            vv = _dot(dd, qvec) * inv
+            t = _dot(e2, qvec) * inv
+            ok = (u >= 0) & (vv >= 0) & (u + vv <= 1) & (t > 0) & (t < t_max[:, None])
+        t = np.where(ok, t, np.float32(np.inf))
+        order = np.argsort(t, axis=1, kind="stable")
+        first = t[rows, order[:, 0]]
+        nxt = t[rows, order[:, 1]] if t.shape[1] > 1 else np.full(n, np.inf, np.float32)
+        better = first < best
+        second = np.where(better, np.minimum(best, nxt), np.minimum(second, first))
+        b1 = np.where(better, u[rows, order[:, 0]], b1)
+        b2 = np.where(better, vv[rows, order[:, 0]], b2)
+        face = np.where(better, s + order[:, 0], face)
+        best = np.where(better, first, best)
+    return best, face, b1, b2, second
+
+
+def _dot(a, b):
+    # Left to right, in float32, as the algorithm is written (a.x·b.x + a.y·b.y) + a.z·b.z.
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _cross(a, b):
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def icosphere(subdiv: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unit icosphere: an icosahedron whose faces are split in four `subdiv` times (CCW outward)."""
+    t = (1 + 5 ** 0.5) / 2
+    v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
+                  [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], float)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
+                  [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    for _ in range(subdiv):
+        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        keys, inv = np.unique(e[:, 0] * len(v) + e[:, 1], return_inverse=True)
+        mid = v[keys // len(v)] + v[keys % len(v)]
+        m = inv.reshape(3, -1) + len(v)
+        v = np.concatenate([v, mid / np.linalg.norm(mid, axis=1, keepdims=True)])
+        f = np.concatenate([np.stack([f[:, 0], m[0], m[2]], 1), np.stack([f[:, 1], m[1], m[0]], 1),
+                            np.stack([f[:, 2], m[2], m[1]], 1), m.T])
+    return v.astype(np.float32), f.astype(np.int32)
+
+
+def check_nearest(bvh: BVH, vertices, faces, o, d, t_max=np.inf) -> np.ndarray:
+    """Assert the BVH's nearest hits equal the brute force's; returns the hit mask."""
+    t, prim, b1, b2 = bvh.intersect(o, d, t_max)
+    bt, bprim, bb1, bb2, second = brute_force(vertices, faces, o, d, t_max)
+    assert t.dtype == np.float32 and prim.dtype == np.int32
+    hit = np.isfinite(bt)
+    np.testing.assert_array_equal(np.isfinite(t), hit, err_msg="hit or miss differs")
+    np.testing.assert_allclose(t[hit], bt[hit], rtol=REL)
+    assert np.all(prim[~hit] == -1) and np.all(np.isinf(t[~hit]))
+    # Faces must agree wherever no other face is hit at (nearly) the same t.
+    untied = hit & (second > bt * (1 + REL))
+    np.testing.assert_array_equal(prim[untied], bprim[untied])
+    np.testing.assert_allclose(b1[untied], bb1[untied], rtol=REL, atol=1e-6)
+    np.testing.assert_allclose(b2[untied], bb2[untied], rtol=REL, atol=1e-6)
+    return hit
+
+
+def check_occluded(bvh: BVH, vertices, faces, o, d, t_max) -> None:
+    """Assert any-hit equals "brute-force nearest t < t_max"."""
+    occ = bvh.occluded(o, d, t_max)
+    bt = brute_force(vertices, faces, o, d)[0]
+    assert occ.shape == bt.shape
+    t_max = np.broadcast_to(np.asarray(t_max, np.float32).reshape(-1), bt.shape)
+    assert occ.dtype == bool
+    np.testing.assert_array_equal(occ, bt < t_max)
+
+
+# --------------------------------------------------------------------------------------------------
+# Strategies
+
+coord = st.floats(-10, 10, allow_nan=False, width=32)
+unit = st.floats(-1, 1, allow_nan=False, width=32)
+
+
+@st.composite
+def soups(draw, min_tris=1, max_tris=40):
+    """Random triangle soups, with shared vertices, duplicated faces and degenerate ones.
+
+    Degenerate faces are kept where float32 makes them inert: p0 equal to p1 or p2 gives
+    an edge of exactly zero, so det = 0 and no hit. Collinear faces with three distinct
+    points are left out: rounding makes their det tiny instead of 0, and the "hits"
+    that follow lie anywhere on the ray, in the brute force as in Mitsuba, so there is
+    no truth to compare with (test_degenerate_triangles_do_not_crash covers them).
+    """
+    n_v = draw(st.integers(3, 3 * max_tris))
+    v = np.array(draw(st.lists(st.tuples(coord, coord, coord), min_size=n_v, max_size=n_v)), np.float32)
+    n_f = draw(st.integers(min_tris, max_tris))
+    f = np.array(draw(st.lists(st.tuples(*[st.integers(0, n_v - 1)] * 3), min_size=n_f, max_size=n_f)))
+    p = v[f].astype(np.float64)
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    area = np.linalg.norm(np.cross(e1, e2), axis=1)
+    proper = area > 1e-4 * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    inert = np.all(e1 == 0, axis=1) | np.all(e2 == 0, axis=1)
+    f = f[proper | inert]
+    if not proper[proper | inert].any():
+        v = np.concatenate([v, [[0, 0, 0], [1, 0, 0], [0, 1, 0]]]).astype(np.float32)
+        f = np.concatenate([f.reshape(-1, 3), [[n_v, n_v + 1, n_v + 2]]])
+    if draw(st.booleans()):
+        f = np.concatenate([f, f[: draw(st.integers(1, len(f)))]])
+    return v, f.astype(draw(st.sampled_from([np.int32, np.int64])))
+
+
+@st.composite
+def rays_at(draw, vertices, faces, n):
+    """Rays from random origins, half of them aimed at points of the mesh's triangles.
+
+    Aimed points include vertices and points on edges (barycentrics 0 or summing to 1):
+    rays through them graze between neighbours or pass the mesh's boundary.
+    """
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    scale = draw(st.sampled_from([0.5, 3.0, 30.0]))
+    o = rng.uniform(-scale, scale, (n, 3)).astype(np.float32)
+    d = rng.normal(size=(n, 3)).astype(np.float32)
+    k = rng.integers(0, len(faces), n)
+    w = rng.dirichlet([1, 1, 1], n)
+    kind = rng.integers(0, 4, n)
+    w[kind == 1, 0] = 0                       # on the edge p1–p2
+    w[kind == 2] = np.eye(3)[rng.integers(0, 3, (kind == 2).sum())]   # a vertex
+    w /= w.sum(axis=1, keepdims=True)
+    target = np.einsum("nk,nkc->nc", w, vertices[faces[k]].astype(np.float64))
+    aim = rng.random(n) < 0.5
+    d[aim] = (target[aim] - o[aim]).astype(np.float32)
+    d[np.all(d == 0, axis=1)] = 1
+    return o, d
+
+
+def camera_rays(origin, target, n_side, fov=0.6):
+    """A pinhole camera's rays: one origin, directions in a small cone (coherent packets)."""
+    fwd = np.asarray(target, float) - origin
+    fwd /= np.linalg.norm(fwd)
+    left = np.cross([0.0, 0.0, 1.0] if abs(fwd[2]) < 0.9 else [0.0, 1.0, 0.0], fwd)
+    left /= np.linalg.norm(left)
+    up = np.cross(fwd, left)
+    s = np.tan(fov / 2) * (2 * (np.arange(n_side) + 0.5) / n_side - 1)
+    x, y = np.meshgrid(s, s)
+    d = fwd + x[..., None] * left + y[..., None] * up
+    return np.asarray(origin, np.float32), (d / np.linalg.norm(d, axis=-1, keepdims=True)).reshape(-1, 3).astype(
+        np.float32)
+
+
+# --------------------------------------------------------------------------------------------------
+# Nearest hit and any-hit against brute force
+
+
+@SETTINGS
+@given(st.data(), soups())
+def test_random_soups_match_brute_force(data, mesh):
+    v, f = mesh
+    bvh = build_bvh(v, f)
+    o, d = data.draw(rays_at(v, f, 67))
+    check_nearest(bvh, v, f, o, d)
+    t_max = np.float32(data.draw(st.floats(0.01, 50)))
+    check_occluded(bvh, v, f, o, d, t_max)
+
+
+@SETTINGS
+@given(st.data(), soups(max_tris=12), st.integers(1, 8))
+def test_leaf_size_and_bins_do_not_change_hits(data, mesh, max_leaf):
+    v, f = mesh
+    bvh = build_bvh(v, f, max_leaf=max_leaf, nbins=data.draw(st.sampled_from([2, 5, 16, 32])),
+                    cost_traversal=data.draw(st.sampled_from([0.1, 1.0, 10.0])))
+    o, d = data.draw(rays_at(v, f, 40))
+    check_nearest(bvh, v, f, o, d)
+
+
+@SETTINGS
+@given(st.data(), soups())
+def test_coherent_packets_match_brute_force(data, mesh):
+    # One origin and directions in a narrow cone: these rays go through the tree 16 at a time.
+    v, f = mesh
+    bvh = build_bvh(v, f)
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    target = v[f[rng.integers(len(f))]].mean(axis=0)
+    origin = target + rng.normal(size=3) * data.draw(st.sampled_from([1.0, 5.0, 40.0]))
+    o, d = camera_rays(origin, target, data.draw(st.integers(3, 13)), fov=data.draw(st.floats(0.01, 1.5)))
+    assume(np.linalg.norm(origin - target) > 1e-3)
+    check_nearest(bvh, v, f, o, d)
+    # Shadow rays of a point light: per-ray t_max, the hit points' rays towards it.
+    t_max = data.draw(st.sampled_from([0.5, 1.0, 20.0])) * rng.random(len(d)).astype(np.float32)
+    check_occluded(bvh, v, f, o, d, t_max)
+
+
+@pytest.mark.parametrize("n_faces", [1, 2])
+def test_one_and_two_triangles(n_faces):
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], np.float32)
+    f = np.array([[0, 1, 2], [1, 3, 2]])[:n_faces]
+    bvh = build_bvh(v, f)
+    rng = np.random.default_rng(n_faces)
+    o = np.concatenate([rng.uniform(-1, 2, (300, 2)), rng.uniform(-3, 3, (300, 1))], axis=1).astype(np.float32)
+    d = rng.normal(size=(300, 3)).astype(np.float32)
+    check_nearest(bvh, v, f, o, d)
+    # Straight down through vertices, edge midpoints and the diagonal: exact barycentrics.
+    pts = np.array([[0, 0], [1, 0], [0, 1], [0.5, 0], [0, 0.5], [0.5, 0.5], [0.25, 0.25], [1.5, 0.5]], np.float32)
+    o = np.concatenate([pts, np.ones((len(pts), 1), np.float32)], axis=1)
+    hit = check_nearest(bvh, v, f, o, [0, 0, -1])
+    assert hit[:7].all() and not hit[7]
+    check_occluded(bvh, v, f, o, [0, 0, -1], 0.999)
+
+
+def test_a_few_thousand_triangles():
+    rng = np.random.default_rng(7)
+    centres = rng.uniform(-5, 5, (3000, 1, 3))
+    v = (centres + rng.normal(scale=0.3, size=(3000, 3, 3))).reshape(-1, 3).astype(np.float32)
+    f = np.arange(9000).reshape(-1, 3)
+    bvh = build_bvh(v, f)
+    o = rng.uniform(-8, 8, (400, 3)).astype(np.float32)
+    d = rng.normal(size=(400, 3)).astype(np.float32)
+    assert check_nearest(bvh, v, f, o, d).mean() > 0.1
+    check_occluded(bvh, v, f, o, d, rng.uniform(0, 6, 400).astype(np.float32))
+    o, d = camera_rays([0.5, -20, 3], [0, 0, 0], 24)
+    check_nearest(bvh, v, f, o, d)
+
+
+def test_parallel_build_matches_brute_force():
+    # More than 4096 triangles: the subtrees below the top are built in parallel.
+    v, f = icosphere(4)
+    rng = np.random.default_rng(3)
+    v = v * rng.uniform(0.8, 1.2, (len(v), 1)).astype(np.float32)   # bumpy, not convex
+    bvh = build_bvh(v, f)
+    assert bvh.n_triangles == 5120
+    o = rng.uniform(-2, 2, (300, 3)).astype(np.float32)
+    d = rng.normal(size=(300, 3)).astype(np.float32)
+    check_nearest(bvh, v, f, o, d)
+    o, d = camera_rays([3, 1, 0.5], [0, 0, 0], 20)
+    check_nearest(bvh, v, f, o, d)
+    check_occluded(bvh, v, f, o, d, 3.0)
+
+
+@SETTINGS
+@given(st.data(), st.integers(0, 3))
+def test_rays_from_inside_a_closed_mesh_always_hit(data, subdiv):
+    # Origins within 0.7 of the centre: inside even the icosahedron (inradius 0.79).
+    v, f = icosphere(subdiv)
+    bvh = build_bvh(v, f)
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    o = rng.normal(size=(97, 3))
+    o = (o / np.linalg.norm(o, axis=1, keepdims=True) * rng.uniform(0, 0.7, (97, 1))).astype(np.float32)
+    d = rng.normal(size=(97, 3)).astype(np.float32)
+    # Möller–Trumbore is not watertight: a ray exactly through an edge may slip between
+    # its two triangles, in the brute force as in the BVH. Random rays practically never do.
+    assert check_nearest(bvh, v, f, o, d).mean() > 0.98
+    o, d = camera_rays(o[0], rng.normal(size=3), 9, fov=2.0)
+    assert check_nearest(bvh, v, f, o, d).mean() > 0.98
+    check_occluded(bvh, v, f, o, d, 0.5)
+
+
+@SETTINGS
+@given(st.data(), st.sampled_from(["xy", "tilted"]), st.integers(1, 60))
+def test_all_coplanar_triangles(data, plane, n):
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    v = np.zeros((3 * n, 3), np.float32)
+    v[:, :2] = rng.uniform(-4, 4, (3 * n, 2))
+    v[:, 2] = data.draw(st.sampled_from([0.0, 1.5]))
+    if plane == "tilted":
+        a = rng.normal(size=(3, 3))
+        q = np.linalg.qr(a)[0]
+        v = (v @ q.T).astype(np.float32)
+    f = np.arange(3 * n).reshape(-1, 3)
+    bvh = build_bvh(v, f)
+    o, d = data.draw(rays_at(v, f, 60))
+    check_nearest(bvh, v, f, o, d)
+    check_occluded(bvh, v, f, o, d, 10.0)
+    # Rays in the plane z = const of an axis-aligned mesh: det = 0 exactly, so no hits, no NaN trouble.
+    if plane == "xy":
+        o = np.concatenate([rng.uniform(-5, 5, (40, 2)), np.full((40, 1), v[0, 2])], axis=1).astype(np.float32)
+        d = np.concatenate([rng.normal(size=(40, 2)), np.zeros((40, 1))], axis=1).astype(np.float32)
+        assert not check_nearest(bvh, v, f, o, d).any()
+
+
+def test_duplicated_triangles_tie_but_hit():
+    v, f = icosphere(1)
+    f = np.concatenate([f, f, f[::-1]])
+    bvh = build_bvh(v, f)
+    o, d = camera_rays([0, 0, 4], [0, 0, 0], 16)
+    hit = check_nearest(bvh, v, f, o, d)
+    t, prim, _, _ = bvh.intersect(o, d)
+    # Every hit face is one of the three copies of the brute force's face.
+    original = np.concatenate([np.arange(80), np.arange(80), np.arange(80)[::-1]])
+    bprim = brute_force(v, f, o, d)[1]
+    assert hit.any() and np.array_equal(original[prim[hit]], original[bprim[hit]])
+
+
+def test_axis_parallel_rays_and_zero_direction_components():
+    # 1/0 = inf in the slab test: origins on the box planes give 0·inf unless handled.
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], np.float32)
+    f = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 4]])
+    bvh = build_bvh(v, f)
+    g = np.array([-0.5, 0.0, 0.25, 0.5, 1.0, 1.5], np.float32)
+    o = np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3)
+    for axis in range(3):
+        for sign in (1.0, -1.0, -0.0):
+            d = np.zeros(3, np.float32)
+            d[axis] = sign if sign else 1.0
+            d[(axis + 1) % 3] = -0.0 if sign == -0.0 else 0.0
+            check_nearest(bvh, v, f, o, d)
+            check_occluded(bvh, v, f, o, d, 0.6)
+
+
+# --------------------------------------------------------------------------------------------------
+# Geometry
+
+
+@pytest.mark.parametrize("subdiv", [2, 4])
+def test_icosphere_distance_to_the_unit_sphere(subdiv):
+    # From outside towards the centre, the hit lies between the sphere and the plane of the
+    # flattest face: t ∈ [|o| − 1, |o| − r_in], r_in the smallest distance of a face plane.
+    v, f = icosphere(subdiv)
+    p0, p1, p2 = (v[f[:, k]].astype(np.float64) for k in range(3))
+    n = np.cross(p1 - p0, p2 - p0)
+    r_in = np.min(np.abs(np.sum(n * p0, axis=1)) / np.linalg.norm(n, axis=1))
+    assert 0.9 < r_in < 1
+    bvh = build_bvh(v, f)
+    rng = np.random.default_rng(subdiv)
+    u = rng.normal(size=(2000, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    dist = rng.uniform(1.5, 10, (2000, 1))
+    o = (u * dist).astype(np.float32)
+    d = (-u).astype(np.float32)
+    t, prim, b1, b2 = bvh.intersect(o, d)
+    dist = np.linalg.norm(o.astype(np.float64), axis=1)
+    assert np.all(prim >= 0)
+    assert np.all(t >= dist - 1 - 1e-5) and np.all(t <= dist - r_in + 1e-5)
+    assert np.max(t - (dist - 1)) <= 1 - r_in + 1e-5
+
+
+@SETTINGS
+@given(st.data(), soups())
+def test_barycentrics_reproduce_the_hit_point(data, mesh):
+    v, f = mesh
+    bvh = build_bvh(v, f)
+    o, d = data.draw(rays_at(v, f, 50))
+    t, prim, b1, b2 = bvh.intersect(o, d)
+    hit = prim >= 0
+    assert np.all((b1[hit] >= 0) & (b2[hit] >= 0) & (b1[hit] + b2[hit] <= 1))
+    # A degenerate triangle whose determinant rounds to a tiny non-zero value gets
+    # meaningless hits (in Mitsuba's test too); only proper triangles have a point to reproduce.
+    p = v[f].astype(np.float64)
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    proper = np.linalg.norm(np.cross(e1, e2), axis=1) > 1e-3 * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    hit &= proper[np.maximum(prim, 0)]
+    tri = v[f[prim[hit]]].astype(np.float64)
+    w1, w2 = b1[hit, None].astype(np.float64), b2[hit, None].astype(np.float64)
+    p_bary = (1 - w1 - w2) * tri[:, 0] + w1 * tri[:, 1] + w2 * tri[:, 2]
+    p_ray = o[hit].astype(np.float64) + t[hit, None] * d[hit].astype(np.float64)
+    # float32 rounding of t, u, v, relative to the sizes involved.
+    scale = (np.abs(o[hit]).max(axis=1) + np.abs(tri).max(axis=(1, 2)) + np.abs(t[hit, None] * d[hit]).max(axis=1))
+    grazing = 1 / np.maximum(np.abs(_cos(tri, d[hit])), 1e-3)
+    assert np.all(np.linalg.norm(p_bary - p_ray, axis=1) <= 1e-4 * scale * grazing)
+
+
+def _cos(tri, d):
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    return np.sum(n * d, axis=1) / (np.linalg.norm(n, axis=1) * np.linalg.norm(d, axis=1) + 1e-300)
+
+
+# --------------------------------------------------------------------------------------------------
+# The structure itself
+
+
+@SETTINGS
+@given(soups(max_tris=60))
+def test_structure_invariants(mesh):
+    v, f = mesh
+    bvh = build_bvh(v, f, max_leaf=4)
+    leaves = bvh.leaves()
+    # Leaves tile the triangles in leaf order; prim is a permutation of the faces.
+    assert leaves[0, 0] == 0 and np.all(leaves[1:, 0] == leaves[:-1].sum(axis=1))
+    assert leaves[-1].sum() == len(f) and np.all((1 <= leaves[:, 1]) & (leaves[:, 1] <= 4))
+    assert np.array_equal(np.sort(bvh.prim), np.arange(len(f)))
+    # Each child's box holds the triangles below it.
+    refs = bvh.refs
+    tri_lo = np.min(v[f[bvh.prim]], axis=1)
+    tri_hi = np.max(v[f[bvh.prim]], axis=1)
+
+    def span(ref):
+        if ref < 0:
+            first, cnt = (~ref) >> 3, ((~ref) & 7) + 1
+            return tri_lo[first:first + cnt].min(axis=0), tri_hi[first:first + cnt].max(axis=0)
+        (l0, h0), (l1, h1) = span(int(refs[ref, 12])), span(int(refs[ref, 13]))
+        for side, (lo, hi) in enumerate([(l0, h0), (l1, h1)]):
+            box = bvh.nodes[ref, 6 * side:6 * side + 6]
+            assert np.all(box[:3] <= lo) and np.all(box[3:] >= hi)
+        return np.minimum(l0, l1), np.maximum(h0, h1)
+
+    lo, hi = span(bvh.root_ref)
+    assert np.all(bvh.root_box[:3] <= lo) and np.all(bvh.root_box[3:] >= hi)
+    assert bvh.depth() <= 64 + 32
+
+
+def test_depth_stays_bounded_on_pathological_meshes():
+    # Exponentially spaced triangles make the SAH peel off one triangle per level;
+    # below the depth limit the build halves the counts instead.
+    x = (2.0 ** np.arange(-60, 60, 0.5)).astype(np.float32)
+    v = np.stack([x, np.zeros_like(x), np.zeros_like(x)], 1)
+    v = np.concatenate([v, v + [0, 1, 0], v + [0, 0, 1]]).astype(np.float32)
+    m = len(x)
+    f = np.stack([np.arange(m), np.arange(m) + m, np.arange(m) + 2 * m], 1)
+    bvh = build_bvh(v, f, max_leaf=1)
+    assert bvh.depth() <= 64 + 32
+    o = np.stack([x * 1.01, np.full(m, 0.3), np.full(m, 0.3)], 1).astype(np.float32)
+    check_nearest(bvh, v, f, o, [-1, 0, 0])
+
+
+def test_memory_per_triangle():
+    v, f = icosphere(5)
+    bvh = build_bvh(v, f)
+    arrays = [bvh.vertices, bvh.faces, bvh.nodes, bvh.root_box, bvh.tri, bvh.prim]
+    assert bvh.nbytes == sum(a.nbytes for a in arrays)
+    assert bvh.nbytes / len(f) < 200
+    assert bvh.nodes.ctypes.data % 64 == 0
+
+
+# --------------------------------------------------------------------------------------------------
+# API edges
+
+
+def test_empty_mesh():
+    empty = build_bvh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int64))
+    t, prim, b1, b2 = empty.intersect([0, 0, 0], [[1, 0, 0], [0, 1, 0]])
+    assert np.all(np.isinf(t)) and np.all(prim == -1) and not empty.occluded([0, 0, 0], [1, 0, 0]).any()
+    assert empty.nbytes >= 0 and empty.depth() == 1
+
+
+def test_degenerate_triangles_do_not_crash():
+    # Repeated indices, collinear and coincident vertices, alone and among proper triangles.
+    rng = np.random.default_rng(5)
+    v = rng.uniform(-1, 1, (30, 3)).astype(np.float32)
+    v[10:20] = v[0] + np.linspace(0, 1, 10)[:, None] * (v[1] - v[0])     # collinear points
+    f = np.concatenate([np.repeat(np.arange(30)[:, None], 3, axis=1),        # points
+                        np.stack([np.arange(10, 18), np.arange(11, 19), np.arange(12, 20)], 1),   # collinear
+                        rng.integers(0, 30, (40, 3))])
+    for faces in (f[:30], f[:38], f, np.tile(f[:1], (5000, 1))):
+        bvh = build_bvh(v, faces)
+        o = rng.uniform(-2, 2, (100, 3)).astype(np.float32)
+        d = rng.normal(size=(100, 3)).astype(np.float32)
+        t, prim, b1, b2 = bvh.intersect(o, d)
+        assert np.all((prim >= -1) & (prim < len(faces))) and np.all(np.isinf(t[prim < 0]))
+        bvh.occluded(o, d, 1.0)
+    # Single points and zero-length edges (p0 = p1 or p0 = p2) are never hit.
+    bvh = build_bvh(v, f[:30])
+    assert np.all(bvh.intersect(o, d)[1] == -1)
+    o, d = camera_rays([0.2, 0.2, 3], [0.2, 0.2, 0], 8, fov=1.0)
+    v2 = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32)
+    f2 = np.array([[0, 0, 0], [0, 0, 1], [1, 0, 1], [0, 1, 2]] * 5)
+    hit = check_nearest(build_bvh(v2, f2), v2, f2, o, d)
+    assert hit.any() and np.all(build_bvh(v2, f2).intersect(o, d)[1][hit] % 4 == 3)
+
+
+def test_broadcasting_and_shapes():
+    v, f = icosphere(1)
+    bvh = build_bvh(v, f)
+    d = np.array([[0, 0, -1], [0.1, 0, -1], [0, 0, 1]], np.float32)
+    t1, p1, _, _ = bvh.intersect([0, 0, 3], d)
+    t2, p2, _, _ = bvh.intersect(np.tile([0, 0, 3], (3, 1)), d, np.full(3, np.inf))
+    assert np.array_equal(t1, t2) and np.array_equal(p1, p2) and np.all(p1[:2] >= 0) and p1[2] == -1
+    t3, p3, _, _ = bvh.intersect(np.tile([0, 0, 3], (3, 1)).T.copy().T, np.asfortranarray(d))
+    assert np.array_equal(t1, t3)
+    t, p, b1, b2 = bvh.intersect([0, 0, 3], [0, 0, -1])
+    assert t.shape == p.shape == b1.shape == b2.shape == (1,)
+    assert bvh.intersect(np.zeros((0, 3)), np.zeros((0, 3)))[0].shape == (0,)
+    assert bvh.occluded([0, 0, 3], d, [2.5, 2.5, 2.5]).tolist() == [True, True, False]
+    assert bvh.occluded([0, 0, 3], d, 1.5).tolist() == [False, False, False]
+    with pytest.raises(ValueError):
+        bvh.intersect(np.zeros((2, 3)), np.ones((3, 3)))
+    with pytest.raises(ValueError):
+        bvh.intersect(np.zeros(3), np.ones((3, 2)))
+    with pytest.raises(ValueError):
+        bvh.occluded(np.zeros(3), np.ones((3, 3)), [1.0, 2.0])
+
+
+@pytest.mark.parametrize("vertices, faces", [
+    (np.zeros((3, 2)), [[0, 1, 2]]),
+    (np.zeros((3, 3)), [[0, 1, 3]]),
+    (np.zeros((3, 3)), [[0, 1, -1]]),
+    (np.zeros((3, 3)), [[0, 1]]),
+    (np.zeros((3, 3)), [[0.0, 1.0, 2.0]]),
+    (np.array([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]]), [[0, 1, 2]]),
+])
+def test_bad_meshes_are_refused(vertices, faces):
+    with pytest.raises(ValueError):
+        build_bvh(vertices, np.asarray(faces))
+
+
+def test_unused_non_finite_vertices_are_fine():
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [np.inf, 0, 0]], np.float32)
+    bvh = build_bvh(v, [[0, 1, 2]])
+    assert bvh.intersect([0.2, 0.2, 1], [0, 0, -1])[1].tolist() == [0]
+
+
+def test_concurrent_calls_from_threads_agree():
+    v, f = icosphere(3)
+    bvh = build_bvh(v, f)
+    o, d = camera_rays([0, 0.5, 3], [0, 0, 0], 40)
+    expected = bvh.intersect(o, d)[0]
+    results = [None] * 4
+
+    def work(i):
+        results[i] = bvh.intersect(o, d)[0]
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert all(np.array_equal(r, expected) for r in results)

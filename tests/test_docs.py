@@ -16,7 +16,8 @@ KEYS = {
     "lights": ["type", "position", "intensity", "attenuation", "direction"],
     "depth_cue": ["colour", "near", "far", "s_near", "s_far"],
     "materials": ["ki", "ka", "kd", "ks", "n", "Od", "Os", "lobe"],
-    "objects": ["type", "center", "radius", "material", "transform", "scale", "rotate", "angle", "translate"],
+    "objects": ["type", "center", "radius", "material", "transform", "scale", "rotate", "angle", "translate",
+                "shading", "generate", "file"],
 }
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from phongref import setups
 from phongref.errors import PhongrefError
-from phongref.image import read_exr, write_exr
+from phongref.image import atomic_path, read_exr, write_exr
 
 __all__ = ["reference_dir", "scene_path", "image_path", "RefStatus", "check", "update",
            "IMAGE_TOLERANCE"]
@@ -72,28 +72,40 @@ class RefStatus:
         return self.scene == "ok" and self.image == "ok"
 
 
-def _fresh(name: str, variant: str | None) -> tuple[str, np.ndarray]:
+def _fresh(name: str, variant: str | None) -> tuple[str, dict[str, bytes], np.ndarray]:
+    """A setup's XML, its meshes' PLY files (name → bytes) and its Mitsuba render, made now."""
     from phongref.mitsuba.render import render_mitsuba
     from phongref.mitsuba.translate import translate
-    from phongref.mitsuba.xml import to_xml
+    from phongref.mitsuba.xml import mesh_file_names, ply_bytes, to_xml
 
     scene = setups.load(name)
-    xml = to_xml(translate(scene), comment=f"phongref setup '{name}': {scene.description}")
-    return xml, render_mitsuba(scene, variant=variant)
+    tree = translate(scene)
+    mesh_files = mesh_file_names(name, tree)
+    xml = to_xml(tree, comment=f"phongref setup '{name}': {scene.description}", mesh_files=mesh_files)
+    plys = {file: ply_bytes(tree[key]) for key, file in mesh_files.items()}
+    return xml, plys, render_mitsuba(scene, variant=variant)
 
 
-def _scene_state(path: Path, xml: str) -> str:
+def _scene_state(path: Path, xml: str, plys: dict[str, bytes]) -> str:
     if not path.is_file():
         return "new"
     try:
-        return "ok" if path.read_text(encoding="utf-8") == xml else "differs"
+        if path.read_text(encoding="utf-8") != xml:
+            return "differs"
+        for file, data in plys.items():
+            ply = path.parent / file
+            if not ply.is_file():
+                return "new"
+            if ply.read_bytes() != data:
+                return "differs"
+        return "ok"
     except (OSError, UnicodeDecodeError):
         return "corrupt"
 
 
-def _status(name: str, xml: str, image: np.ndarray, root: Path | None) -> RefStatus:
+def _status(name: str, xml: str, plys: dict[str, bytes], image: np.ndarray, root: Path | None) -> RefStatus:
     sp, ip = scene_path(name, root), image_path(name, root)
-    scene_state = _scene_state(sp, xml)
+    scene_state = _scene_state(sp, xml, plys)
     if not ip.is_file():
         return RefStatus(name, scene_state, "new", float("inf"))
     try:
@@ -117,14 +129,15 @@ def update(names: list[str] | None = None, variant: str | None = None,
     """Rewrite the references that are new or differ; return their prior status."""
     out = []
     for name in names or setups.names():
-        xml, image = _fresh(name, variant)
-        status = _status(name, xml, image, root)
+        xml, plys, image = _fresh(name, variant)
+        status = _status(name, xml, plys, image, root)
         if status.scene != "ok":
             sp = scene_path(name, root)
-            sp.parent.mkdir(parents=True, exist_ok=True)
-            tmp = sp.with_name(f".{sp.name}.tmp")
-            tmp.write_text(xml, encoding="utf-8")
-            os.replace(tmp, sp)
+            for file, data in plys.items():  # the meshes first: the XML refers to them
+                with atomic_path(sp.parent / file) as tmp:
+                    tmp.write_bytes(data)
+            with atomic_path(sp) as tmp:
+                tmp.write_text(xml, encoding="utf-8")
         if status.image != "ok":
             write_exr(image_path(name, root), image)
         out.append(status)

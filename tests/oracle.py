@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 Vec = tuple[float, float, float]
 
 
@@ -92,20 +94,73 @@ def _hit_rectangle(o: Vec, d: Vec, obj) -> float | None:
     return t if abs(a) <= 1 and abs(b) <= 1 else None
 
 
+#: The last mesh hit of :func:`_hit_mesh` per object id: (triangle, b1, b2), for normal_at.
+_MESH_HITS: dict[int, tuple[int, float, float]] = {}
+
+
+def _hit_mesh(o: Vec, d: Vec, obj) -> float | None:
+    """Nearest triangle hit, brute force over every triangle in float64 (Möller–Trumbore)."""
+    v = obj.vertices.astype(np.float64)
+    f = obj.faces
+    p0, e1, e2 = v[f[:, 0]], v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
+    D, O = np.asarray(d, np.float64), np.asarray(o, np.float64)
+    pv = np.cross(D, e2)
+    det = np.einsum("ij,ij->i", e1, pv)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / det
+        tv = O - p0
+        b1 = np.einsum("ij,ij->i", tv, pv) * inv
+        qv = np.cross(tv, e1)
+        b2 = (qv @ D) * inv
+        t = np.einsum("ij,ij->i", e2, qv) * inv
+    ok = (det != 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1) & (t > 1e-9)
+    if not ok.any():
+        return None
+    k = int(np.flatnonzero(ok)[np.argmin(t[ok])])
+    _MESH_HITS[id(obj)] = (k, float(b1[k]), float(b2[k]))
+    return float(t[k])
+
+
+def _hit(o: Vec, d: Vec, obj) -> float | None:
+    if obj.type == "sphere":
+        return _hit_sphere(o, d, obj)
+    if obj.type == "mesh":
+        return _hit_mesh(o, d, obj)
+    return _hit_rectangle(o, d, obj)
+
+
 def nearest(scene, o: Vec, d: Vec) -> tuple[float, int] | None:
     """Nearest (t, object index) along a ray, or None."""
     best = None
+    hits = {}
     for k, obj in enumerate(scene.objects):
-        t = _hit_sphere(o, d, obj) if obj.type == "sphere" else _hit_rectangle(o, d, obj)
+        t = _hit(o, d, obj)
+        if obj.type == "mesh" and t is not None:
+            hits[id(obj)] = _MESH_HITS[id(obj)]
         if t is not None and (best is None or t < best[0]):
             best = (t, k)
+    _MESH_HITS.update(hits)  # the camera ray's hits, not a later shadow ray's
     return best
 
 
 def normal_at(obj, p: Vec) -> Vec:
+    """The shading normal: a mesh's interpolated vertex normal at its last hit."""
     if obj.type == "sphere":
         return unit(sub(p, obj.center))
+    if obj.type == "mesh":
+        k, b1, b2 = _MESH_HITS[id(obj)]
+        n = obj.normals[obj.faces[k]].astype(np.float64)
+        return unit(tuple((1 - b1 - b2) * n[0] + b1 * n[1] + b2 * n[2]))
     return _rect_frame(obj)[3]
+
+
+def geometric_normal(obj, p: Vec) -> Vec:
+    """The surface's own normal (a mesh triangle's winding normal), for offsetting shadow rays."""
+    if obj.type == "mesh":
+        k = _MESH_HITS[id(obj)][0]
+        v = obj.vertices[obj.faces[k]].astype(np.float64)
+        return unit(tuple(np.cross(v[1] - v[0], v[2] - v[0])))
+    return normal_at(obj, p)
 
 
 def shade_ray(scene, o: Vec, d: Vec) -> tuple[float, float, float]:
@@ -118,6 +173,7 @@ def shade_ray(scene, o: Vec, d: Vec) -> tuple[float, float, float]:
     mat = scene.materials[obj.material]
     p = add(o, mul(d, t))
     N = normal_at(obj, p)
+    Ng = geometric_normal(obj, p)
     V = mul(d, -1.0)
     if vdot(N, V) < 0:
         N = mul(N, -1.0)  # two-sided surfaces
@@ -143,8 +199,9 @@ def shade_ray(scene, o: Vec, d: Vec) -> tuple[float, float, float]:
             NL = vdot(N, L)
             if NL <= 0:
                 continue
-            if scene.render.shadows:
-                blocker = nearest(scene, add(p, mul(N, 1e-7)), L)
+            if scene.render.shadows:  # leave along the geometric normal, to the light's side
+                side = 1e-7 if vdot(Ng, L) >= 0 else -1e-7
+                blocker = nearest(scene, add(p, mul(Ng, side)), L)
                 if blocker is not None and blocker[0] < dist:
                     continue
             if mat.lobe == "phong":
@@ -179,19 +236,22 @@ def robust_pixel(scene, i: int, j: int, eps: float = 0.05) -> bool:
         t, k = hit
         p = add(o, mul(d, t))
         lit = []
+        N0 = normal_at(scene.objects[k], p)
+        Ng = geometric_normal(scene.objects[k], p)
+        prim = _MESH_HITS.get(id(scene.objects[k]), (None,))[0] if scene.objects[k].type == "mesh" else None
         for light in scene.lights:
             L = (unit(sub(light.position, p)) if light.type == "point"
                  else unit(mul(light.direction, -1.0)))
-            N = normal_at(scene.objects[k], p)
+            N = N0
             if vdot(N, mul(d, -1.0)) < 0:
                 N = mul(N, -1.0)
             blocked = False
             if scene.render.shadows:
-                b = nearest(scene, add(p, mul(N, 1e-7)), L)
+                b = nearest(scene, add(p, mul(Ng, 1e-7 if vdot(Ng, L) >= 0 else -1e-7)), L)
                 far = (math.dist(light.position, p) if light.type == "point" else math.inf)
                 blocked = b is not None and b[0] < far
             lit.append((vdot(N, L) > 0, blocked))
-        return k, tuple(lit)
+        return k, prim, tuple(lit)
 
     ref = signature(0, 0)
     return all(signature(di, dj) == ref for di in (-eps, eps) for dj in (-eps, eps))

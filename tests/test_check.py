@@ -381,7 +381,15 @@ def test_show_parses_as_the_same_scene(capsys, name):
     assert out == setups.path(name).read_text(encoding="utf-8")
     shown = parse_scene(tomllib.loads(out))
     loaded = setups.load(name)
-    assert dataclasses.replace(shown, source=loaded.source) == loaded
+    # Meshes hold arrays (compared by identity as dataclasses): compare them by value.
+    for a, b in zip(shown.objects, loaded.objects, strict=True):
+        if getattr(a, "type", "") == "mesh":
+            for field in ("vertices", "faces", "normals"):
+                np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+            assert (a.material, a.shading, a.source, a.steps) == (b.material, b.shading, b.source, b.steps)
+        else:
+            assert a == b
+    assert dataclasses.replace(shown, source=loaded.source, objects=()) == dataclasses.replace(loaded, objects=())
 
 
 def test_show_unknown_name(capsys):

@@ -123,17 +123,21 @@ def to_xml(tree: dict[str, Any], comment: str | None = None,
 def write_xml(path: str | Path, tree: dict[str, Any], comment: str | None = None) -> None:
     """Write :func:`to_xml` to ``path`` atomically, each mesh as ``STEM.KEY.ply`` beside it."""
     path = Path(path)
-    mesh_files = {}
-    for key, value in tree.items():
-        if isinstance(value, MeshData):
-            mesh_files[key] = f"{path.stem}.{key}.ply"
-            write_ply(path.parent / mesh_files[key], value)
+    mesh_files = mesh_file_names(path.stem, tree)
+    for key, name in mesh_files.items():
+        with atomic_path(path.parent / name) as tmp:
+            tmp.write_bytes(ply_bytes(tree[key]))
     text = to_xml(tree, comment, mesh_files)
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
 
 
-def write_ply(path: Path, mesh: MeshData) -> None:
+def mesh_file_names(stem: str, tree: dict[str, Any]) -> dict[str, str]:
+    """The PLY file name of each mesh of a scene tree exported as ``STEM.xml``."""
+    return {key: f"{stem}.{key}.ply" for key, value in tree.items() if isinstance(value, MeshData)}
+
+
+def ply_bytes(mesh: MeshData) -> bytes:
     """A binary little-endian PLY of the mesh: float32 positions and normals (and uvs), uint32 faces."""
     names = ["x", "y", "z", "nx", "ny", "nz"] + (["u", "v"] if mesh.uvs is not None else [])
     columns = [mesh.vertices, mesh.normals] + ([mesh.uvs] if mesh.uvs is not None else [])
@@ -143,5 +147,4 @@ def write_ply(path: Path, mesh: MeshData) -> None:
     header = ["ply", "format binary_little_endian 1.0", f"element vertex {len(vertex)}",
               *(f"property float {n}" for n in names), f"element face {len(faces)}",
               "property list uchar uint vertex_indices", "end_header", ""]
-    with atomic_path(path) as tmp:
-        tmp.write_bytes("\n".join(header).encode("ascii") + vertex.tobytes() + faces.tobytes())
+    return "\n".join(header).encode("ascii") + vertex.tobytes() + faces.tobytes()

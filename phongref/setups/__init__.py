@@ -14,6 +14,7 @@ _ORDER = (
     "emissive", "ambient", "diffuse", "diffuse_ambient",
     "attenuation_none", "attenuation_inverse_square", "attenuation_foley",
     "depth_cue", "phong", "phong_coloured", "blinn", "multiple_lights", "shadows",
+    "mesh_sphere_8x6", "mesh_sphere_16x12", "mesh_sphere_64x48", "teapot", "mesh_shadows",
 )
 
 

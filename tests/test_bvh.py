@@ -1,16 +1,23 @@
 """phongref.native.bvh against independent truths: brute force over all triangles, geometry, invariants.
 
-The brute force below is a plain numpy Möller–Trumbore over every (ray, triangle)
-pair in float32, written from the algorithm, not from the BVH's code: the BVH must
-find the same nearest hit (t to 1e-5, the face wherever the nearest t is not
-tied) and the same occlusion. Rays come in packets in the BVH (16 rays with the
-same direction signs trace together, others one by one), so every case is run
-with rays that share an origin and an octant as well as with scattered ones.
+The brute force below is the watertight ray/triangle test (Woop, Benthin and Wald
+2013) in float64 over every (ray, triangle) pair, written from the paper, not from
+the BVH's code (which runs it in float32). Where a ray passes clear of every edge
+(by more than float32 rounding) the BVH must find the same nearest hit (t to 1e-5
+and to rounding, the face wherever no other face comes near) and the same
+occlusion; within rounding of an edge it may decide either way, but its hit must
+be a hit of that face at that t. Rays come in packets in the BVH (16 rays with the
+same direction signs and dominant axis trace together, others one by one), so
+every case is run with rays that share an origin and an octant as well as with
+scattered ones. Rays exactly along shared edges and through shared vertices of
+closed meshes must never slip through (the float32 Möller–Trumbore test, kept
+here as a numpy helper, does on the same rays).
 """
 
 from __future__ import annotations
 
 import threading
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -27,44 +34,123 @@ REL = 1e-5
 # Independent truths
 
 
-def brute_force(vertices, faces, o, d, t_max=np.inf):
-    """Nearest hit over all triangles: (t, face, b1, b2, t of the nearest hit on another face)."""
+F64 = np.float64
+# float32 rounding, relative. A ray–triangle pair is "near an edge" for the float32 BVH
+# when the exact test's barycentric margin is within _SLACK ulps of the sizes involved.
+EPS32 = 2.0 ** -24
+_SLACK = 64
+
+
+class Truth(NamedTuple):
+    """Per ray: the brute force's nearest clear hit and the bounds any float32 answer must keep."""
+
+    t: np.ndarray        # nearest t over the faces clearly hit (inf if none)
+    face: np.ndarray     # its face (-1)
+    b1: np.ndarray       # its barycentrics (0)
+    b2: np.ndarray
+    t_lo: np.ndarray     # no hit, clear or within rounding of an edge, lies before t_lo (inf: none at all)
+    t_hi: np.ndarray     # some face is clearly hit by t_hi (inf: none)
+    alone: np.ndarray    # no other face comes within rounding of the nearest clear hit
+
+
+def watertight64(p0, p1, p2, o, d):
+    """The watertight test (Woop, Benthin, Wald 2013) in float64, broadcast over rays × triangles.
+
+    Written from the paper, not from the BVH: the axis kz of the largest |d|, the shear
+    that maps the ray onto +z, the 2-D edge functions U, V, W of the sheared vertices
+    (in float64, from the float32 inputs: exact up to the rounding of the shear). Returns
+    (t, b1, b2, margin, eps_b, tol_t): the hit distance, the barycentrics of p1 and p2,
+    the smallest barycentric (>= 0 inside, NaN for det = 0), and how far margin and t may
+    move under float32 rounding (eps_b, tol_t).
+    """
+    o, d = np.asarray(o, F64), np.asarray(d, F64)
+    kz = np.argmax(np.abs(d), axis=-1)
+    ex, ey, ez = (np.eye(3)[(kz + k) % 3] for k in (1, 2, 0))     # one-hot axis selectors
+    dz = np.sum(d * ez, axis=-1)
+    sx, sy = np.sum(d * ex, axis=-1) / dz, np.sum(d * ey, axis=-1) / dz
+    sheared = []
+    for p in (p0, p1, p2):
+        a = np.asarray(p, F64) - o
+        az = np.sum(a * ez, axis=-1)
+        sheared.append((np.sum(a * ex, axis=-1) - sx * az, np.sum(a * ey, axis=-1) - sy * az, az / dz,
+                        np.max(np.abs(a), axis=-1)))
+    (ax, ay, za, ma), (bx, by, zb, mb), (cx, cy, zc, mc) = sheared
+    u = cx * by - cy * bx
+    v = ax * cy - ay * cx
+    w = bx * ay - by * ax
+    with np.errstate(all="ignore"):
+        det = u + v + w
+        t = (u * za + v * zb + w * zc) / det
+        b0, b1, b2 = u / det, v / det, w / det
+        margin = np.minimum(np.minimum(b0, b1), b2)
+        size = np.max(np.abs([ax, ay, bx, by, cx, cy]), axis=0)
+        eps_b = _SLACK * EPS32 * np.maximum(np.maximum(ma, mb), mc) * size / np.abs(det)
+        zs = np.stack(np.broadcast_arrays(za, zb, zc))
+        tol_t = _SLACK * EPS32 * np.max(np.abs(zs), axis=0) + eps_b * (zs.max(axis=0) - zs.min(axis=0))
+    return t, b1, b2, margin, eps_b, tol_t
+
+
+def brute_force(vertices, faces, o, d, t_max=np.inf) -> Truth:
+    """Every (ray, triangle) pair through watertight64: clear hits, and hits within rounding of an edge."""
     v = np.asarray(vertices, np.float32)
     f = np.asarray(faces, np.int64).reshape(-1, 3)
     o, d = np.broadcast_arrays(np.asarray(o, np.float32).reshape(-1, 3), np.asarray(d, np.float32).reshape(-1, 3))
-    t_max = np.broadcast_to(np.asarray(t_max, np.float32).reshape(-1), d.shape[:1])
+    t_max = np.broadcast_to(np.asarray(t_max, F64).reshape(-1), d.shape[:1])[:, None]
     n = d.shape[0]
-    best = np.full(n, np.inf, np.float32)
-    face = np.full(n, -1, np.int64)
-    b1 = np.zeros(n, np.float32)
-    b2 = np.zeros(n, np.float32)
-    second = np.full(n, np.inf, np.float32)
     rows = np.arange(n)
+    best = np.full(n, np.inf)
+    face = np.full(n, -1, np.int64)
+    b1 = np.zeros(n)
+    b2 = np.zeros(n)
+    t_lo = np.full(n, np.inf)
+    t_hi = np.full(n, np.inf)
+    near_lo = []
     for s in range(0, len(f), 512):
-        p0 = v[f[s:s + 512, 0]][None]
-        e1 = v[f[s:s + 512, 1]][None] - p0
-        e2 = v[f[s:s + 512, 2]][None] - p0
-        dd, oo = d[:, None], o[:, None]
-        with np.errstate(all="ignore"):
-            pvec = _cross(dd, e2)
-            inv = np.float32(1) / _dot(e1, pvec)
-            tvec = oo - p0
-            u = _dot(tvec, pvec) * inv
-            qvec = _cross(tvec, e1)
-            vv = _dot(dd, qvec) * inv
-            t = _dot(e2, qvec) * inv
-            ok = (u >= 0) & (vv >= 0) & (u + vv <= 1) & (t > 0) & (t < t_max[:, None])
-        t = np.where(ok, t, np.float32(np.inf))
-        order = np.argsort(t, axis=1, kind="stable")
-        first = t[rows, order[:, 0]]
-        nxt = t[rows, order[:, 1]] if t.shape[1] > 1 else np.full(n, np.inf, np.float32)
-        better = first < best
-        second = np.where(better, np.minimum(best, nxt), np.minimum(second, first))
-        b1 = np.where(better, u[rows, order[:, 0]], b1)
-        b2 = np.where(better, vv[rows, order[:, 0]], b2)
-        face = np.where(better, s + order[:, 0], face)
-        best = np.where(better, first, best)
-    return best, face, b1, b2, second
+        p = [v[f[s:s + 512, k]][None] for k in range(3)]
+        t, c1, c2, margin, eps_b, tol = watertight64(*p, o[:, None], d[:, None])
+        with np.errstate(invalid="ignore"):
+            clear = (margin >= eps_b) & (t - tol > 0) & (t + tol < t_max)
+            maybe = (margin >= -eps_b) & (t + tol > 0) & (t - tol < t_max)
+            lo = np.where(maybe, t - tol, np.inf)
+            t_hi = np.minimum(t_hi, np.where(clear, t + tol, np.inf).min(axis=1))
+        near_lo.append(lo)
+        t_lo = np.minimum(t_lo, lo.min(axis=1))
+        tc = np.where(clear, t, np.inf)
+        k = np.argmin(tc, axis=1)
+        better = tc[rows, k] < best
+        best = np.where(better, tc[rows, k], best)
+        face = np.where(better, s + k, face)
+        b1 = np.where(better, c1[rows, k], b1)
+        b2 = np.where(better, c2[rows, k], b2)
+    # Alone: no other face may be hit (within rounding) up to the nearest clear hit's upper bound.
+    lo = np.concatenate(near_lo, axis=1) if near_lo else np.full((n, 0), np.inf)
+    lo[rows[face >= 0], face[face >= 0]] = np.inf
+    alone = (face >= 0) & (lo.min(axis=1, initial=np.inf) > t_hi)
+    return Truth(best, face, b1, b2, t_lo, t_hi, alone)
+
+
+def moller_trumbore32(vertices, faces, o, d):
+    """Nearest t over all triangles by the float32 Möller–Trumbore formula the BVH used before.
+
+    Kept to show, on the same rays, the cracks that the watertight test closes.
+    """
+    v = np.asarray(vertices, np.float32)
+    f = np.asarray(faces, np.int64)
+    o, d = np.broadcast_arrays(np.asarray(o, np.float32).reshape(-1, 3), np.asarray(d, np.float32).reshape(-1, 3))
+    p0 = v[f[:, 0]][None]
+    e1 = v[f[:, 1]][None] - p0
+    e2 = v[f[:, 2]][None] - p0
+    dd, oo = d[:, None], o[:, None]
+    with np.errstate(all="ignore"):
+        pvec = _cross(dd, e2)
+        inv = np.float32(1) / _dot(e1, pvec)
+        tvec = oo - p0
+        u = _dot(tvec, pvec) * inv
+        qvec = _cross(tvec, e1)
+        vv = _dot(dd, qvec) * inv
+        t = _dot(e2, qvec) * inv
+        ok = (u >= 0) & (vv >= 0) & (u + vv <= 1) & (t > 0)
+    return np.where(ok, t, np.float32(np.inf)).min(axis=1)
 
 
 def _dot(a, b):
@@ -99,30 +185,44 @@ def icosphere(subdiv: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def check_nearest(bvh: BVH, vertices, faces, o, d, t_max=np.inf) -> np.ndarray:
-    """Assert the BVH's nearest hits equal the brute force's; returns the hit mask."""
+    """Assert the BVH's nearest hits agree with the exact brute force; returns the BVH's hit mask.
+
+    Where a ray passes within float32 rounding of an edge the exact answer does not bind
+    the BVH: it may hit either neighbour, or, at the mesh's boundary, hit or miss. Its
+    hit must still be a hit of that face (to rounding) at the right t, and no clear hit
+    may lie before it.
+    """
     t, prim, b1, b2 = bvh.intersect(o, d, t_max)
-    bt, bprim, bb1, bb2, second = brute_force(vertices, faces, o, d, t_max)
+    truth = brute_force(vertices, faces, o, d, t_max)
     assert t.dtype == np.float32 and prim.dtype == np.int32
-    hit = np.isfinite(bt)
-    np.testing.assert_array_equal(np.isfinite(t), hit, err_msg="hit or miss differs")
-    np.testing.assert_allclose(t[hit], bt[hit], rtol=REL)
-    assert np.all(prim[~hit] == -1) and np.all(np.isinf(t[~hit]))
-    # Faces must agree wherever no other face is hit at (nearly) the same t.
-    untied = hit & (second > bt * (1 + REL))
-    np.testing.assert_array_equal(prim[untied], bprim[untied])
-    np.testing.assert_allclose(b1[untied], bb1[untied], rtol=REL, atol=1e-6)
-    np.testing.assert_allclose(b2[untied], bb2[untied], rtol=REL, atol=1e-6)
+    hit = prim >= 0
+    assert np.all(np.isinf(t[~hit])) and np.all(np.isfinite(t[hit])) and np.all(b1[~hit] == 0)
+    missed = np.flatnonzero(np.isfinite(truth.t_hi) & ~hit)
+    assert missed.size == 0, f"clear hits missed: rays {missed[:10]}"
+    spurious = np.flatnonzero(np.isinf(truth.t_lo) & hit)
+    assert spurious.size == 0, f"hits where no face is near: rays {spurious[:10]}"
+    assert np.all(t[hit] >= truth.t_lo[hit] * (1 - REL)) and np.all(t[hit] <= truth.t_hi[hit] * (1 + REL))
+    # The BVH's own hit, checked against the exact test of that ray and face.
+    v = np.asarray(vertices, np.float32)
+    fi = np.asarray(faces, np.int64).reshape(-1, 3)[prim[hit]]
+    o, d = np.broadcast_arrays(np.asarray(o, np.float32).reshape(-1, 3), np.asarray(d, np.float32).reshape(-1, 3))
+    et, e1, e2, margin, eps_b, tol = watertight64(v[fi[:, 0]], v[fi[:, 1]], v[fi[:, 2]], o[hit], d[hit])
+    assert np.all(margin >= -eps_b)
+    assert np.all(np.abs(t[hit] - et) <= tol + REL * np.abs(et))
+    assert np.all(np.abs(b1[hit] - e1) <= eps_b + 1e-6) and np.all(np.abs(b2[hit] - e2) <= eps_b + 1e-6)
+    assert np.all((b1[hit] >= 0) & (b2[hit] >= 0) & (b1[hit] + b2[hit] <= 1))
+    # Away from edges and ties the face is determined.
+    alone = truth.alone & hit
+    np.testing.assert_array_equal(prim[alone], truth.face[alone])
     return hit
 
 
 def check_occluded(bvh: BVH, vertices, faces, o, d, t_max) -> None:
-    """Assert any-hit equals "brute-force nearest t < t_max"."""
+    """Assert any-hit finds every clear hit within t_max, and nothing where no face is near."""
     occ = bvh.occluded(o, d, t_max)
-    bt = brute_force(vertices, faces, o, d)[0]
-    assert occ.shape == bt.shape
-    t_max = np.broadcast_to(np.asarray(t_max, np.float32).reshape(-1), bt.shape)
-    assert occ.dtype == bool
-    np.testing.assert_array_equal(occ, bt < t_max)
+    truth = brute_force(vertices, faces, o, d, t_max)
+    assert occ.shape == truth.t.shape and occ.dtype == bool
+    assert np.all(occ[np.isfinite(truth.t_hi)]) and not np.any(occ[np.isinf(truth.t_lo)])
 
 
 # --------------------------------------------------------------------------------------------------
@@ -296,11 +396,10 @@ def test_rays_from_inside_a_closed_mesh_always_hit(data, subdiv):
     o = rng.normal(size=(97, 3))
     o = (o / np.linalg.norm(o, axis=1, keepdims=True) * rng.uniform(0, 0.7, (97, 1))).astype(np.float32)
     d = rng.normal(size=(97, 3)).astype(np.float32)
-    # Möller–Trumbore is not watertight: a ray exactly through an edge may slip between
-    # its two triangles, in the brute force as in the BVH. Random rays practically never do.
-    assert check_nearest(bvh, v, f, o, d).mean() > 0.98
+    # Watertight: every ray from inside hits.
+    assert check_nearest(bvh, v, f, o, d).all()
     o, d = camera_rays(o[0], rng.normal(size=3), 9, fov=2.0)
-    assert check_nearest(bvh, v, f, o, d).mean() > 0.98
+    assert check_nearest(bvh, v, f, o, d).all()
     check_occluded(bvh, v, f, o, d, 0.5)
 
 
@@ -336,8 +435,13 @@ def test_duplicated_triangles_tie_but_hit():
     t, prim, _, _ = bvh.intersect(o, d)
     # Every hit face is one of the three copies of the brute force's face.
     original = np.concatenate([np.arange(80), np.arange(80), np.arange(80)[::-1]])
-    bprim = brute_force(v, f, o, d)[1]
-    assert hit.any() and np.array_equal(original[prim[hit]], original[bprim[hit]])
+    truth = brute_force(v, f, o, d)
+    clear = hit & (truth.face >= 0)
+    assert clear.sum() > 0.9 * hit.sum()
+    # Where only the copies of one face are near, the BVH hits one of them.
+    single = truth.t_hi[clear] - truth.t_lo[clear] < 1e-4
+    assert single.mean() > 0.9
+    assert np.array_equal(original[prim[clear][single]], original[truth.face[clear][single]])
 
 
 def test_axis_parallel_rays_and_zero_direction_components():
@@ -354,6 +458,108 @@ def test_axis_parallel_rays_and_zero_direction_components():
             d[(axis + 1) % 3] = -0.0 if sign == -0.0 else 0.0
             check_nearest(bvh, v, f, o, d)
             check_occluded(bvh, v, f, o, d, 0.6)
+
+
+# --------------------------------------------------------------------------------------------------
+# Watertightness: rays exactly through shared edges and vertices
+
+_Q = 2.0 ** 13     # coordinates on this grid: sums and differences below are exact in float32
+
+
+def _on_grid(x):
+    return np.round(np.asarray(x, F64) * _Q) / _Q
+
+
+def cube_mesh(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cube [-1, 1]³, each face an n × n grid of squares split into two triangles, vertices shared."""
+    g = np.linspace(-1, 1, n + 1)
+    verts, faces = [], []
+    for axis in range(3):
+        for side in (-1.0, 1.0):
+            a, b = np.meshgrid(g, g, indexing="ij")
+            p = np.zeros((n + 1, n + 1, 3))
+            p[..., axis], p[..., (axis + 1) % 3], p[..., (axis + 2) % 3] = side, a, b
+            idx = sum(len(x) for x in verts) + np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+            verts.append(p.reshape(-1, 3))
+            q = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], -1).reshape(-1, 4)
+            faces += [q[:, [0, 1, 2]], q[:, [0, 2, 3]]]
+    v, inv = np.unique(np.concatenate(verts), axis=0, return_inverse=True)
+    return v.astype(np.float32), inv.reshape(-1)[np.concatenate(faces)].astype(np.int32)
+
+
+def grid_mesh(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A height field z = h(x, y) over [-1, 1]², n × n squares split into two triangles (open)."""
+    g = np.linspace(-1, 1, n + 1)
+    x, y = np.meshgrid(g, g, indexing="ij")
+    z = _on_grid(0.3 * np.sin(2 * x + 0.4) * np.cos(3 * y - 0.2))
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    q = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], -1).reshape(-1, 4)
+    return (np.stack([x, y, z], -1).reshape(-1, 3).astype(np.float32),
+            np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]).astype(np.int32))
+
+
+def rays_through_edges(v, f, outward, seed, inside=None, n_along=3, n_dirs=2):
+    """Rays from outside through points exactly on the mesh's edges and through its vertices.
+
+    Vertices lie on a grid of 2⁻¹³, so the points a + (k/4)(b − a) on an edge are exact
+    float32 numbers; each ray starts at o = p + w (w on the same grid, about 2 long,
+    pointing away from the surface: `outward(p)` plus a random tilt) and has d = −w, so
+    that o, d are exact and o + 1·d = p: the exact ray passes through the edge or vertex at
+    t = 1, with a direction whose products round in float32. `inside(p)` (optional) keeps
+    points away from an open mesh's border. Returns (o, d, p).
+    """
+    e = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1), axis=0)
+    s = np.arange(1, n_along + 1)[:, None] / (n_along + 1)
+    p = (v[e[:, 0], None].astype(F64) * (1 - s) + v[e[:, 1], None] * s).reshape(-1, 3)
+    p = np.concatenate([p, v.astype(F64)])
+    if inside is not None:
+        p = p[inside(p)]
+    rng = np.random.default_rng(seed)
+    w = np.concatenate([_on_grid(2 * outward(p) + rng.uniform(-0.4, 0.4, p.shape)) for _ in range(n_dirs)])
+    p = np.tile(p, (n_dirs, 1))
+    o = p + w
+    assert np.all(p.astype(np.float32) == p) and np.all(o.astype(np.float32) == o)
+    return o.astype(np.float32), (-w).astype(np.float32), p
+
+
+def _sphere_out(p):
+    return p / np.linalg.norm(p, axis=1, keepdims=True)
+
+
+def _watertight_cases():
+    v, f = icosphere(2)
+    g, gf = grid_mesh(8)
+    return {
+        "icosphere": (_on_grid(v).astype(np.float32), f, _sphere_out, None),
+        "cube": (*cube_mesh(4), _sphere_out, None),
+        # The grid is open: points on its border are left out.
+        "grid": (g, gf, lambda p: np.tile([0.0, 0.0, 1.0], (len(p), 1)),
+                 lambda p: (np.abs(p[:, 0]) < 1) & (np.abs(p[:, 1]) < 1)),
+    }
+
+
+@pytest.mark.parametrize("name", ["icosphere", "cube", "grid"])
+def test_rays_through_shared_edges_and_vertices_never_miss(name):
+    v, f, outward, inside = _watertight_cases()[name]
+    bvh = build_bvh(v, f)
+    o, d, p = rays_through_edges(v, f, outward, seed=len(f), inside=inside)
+    # One by one (rays in no order) and in packets (each ray 16 times: a coherent packet).
+    t, prim, b1, b2 = bvh.intersect(o, d)
+    tp, primp, b1p, b2p = (x[::16] for x in bvh.intersect(np.repeat(o, 16, 0), np.repeat(d, 16, 0)))
+    for x, y in ((t, tp), (prim, primp), (b1, b1p), (b2, b2p)):
+        np.testing.assert_array_equal(x, y)
+    # Every ray hits once, where it meets the surface (t = 1), never a face behind it.
+    assert np.all(prim >= 0), f"{np.sum(prim < 0)} of {len(prim)} rays through edges slipped through"
+    np.testing.assert_allclose(t, 1.0, atol=1e-5)
+    tri = v[f[prim]].astype(F64)
+    at = (1 - b1 - b2)[:, None].astype(F64) * tri[:, 0] + b1[:, None] * tri[:, 1] + b2[:, None] * tri[:, 2]
+    np.testing.assert_allclose(at, p, atol=1e-5)
+    assert np.all(bvh.occluded(o, d, 1.5)) and not np.any(bvh.occluded(o, d, 0.999))
+    # The float32 Möller–Trumbore test, on the same rays, does let some through (or hits
+    # the far side): each triangle rounds its barycentrics on its own.
+    t_mt = moller_trumbore32(v, f, o, d)
+    cracked = ~(np.abs(t_mt - 1) <= 1e-5)
+    assert cracked.sum() > 0.01 * len(o), cracked.sum()
 
 
 # --------------------------------------------------------------------------------------------------

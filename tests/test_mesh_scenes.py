@@ -106,10 +106,11 @@ def test_native_equals_mitsuba_for_phong_shaded_meshes(generate, transform, size
     s = scene([mesh(generate, transform=transform), FLOOR], shadows=shadows, size=size[:2], spp=size[2],
               extra_materials={"floor": {"ka": 0.2, "kd": 0.8}})
     if generate["kind"] == "teapot" and not shadows:
-        pytest.xfail("the native BVH's Möller–Trumbore test is not watertight: at 97x73x9 the centre "
-                     "column of samples runs exactly along the teapot's patch seams (x = 0) and 31 rays "
-                     "slip between two triangles to the far side; Mitsuba (Embree's watertight test) "
-                     "does not")
+        pytest.xfail("at 97x73x9 the centre column of samples runs exactly along the teapot's patch seams "
+                     "(x = 0) and Mitsuba slips through them (its Embree scene is built with RTC_SCENE_FLAG_NONE, "
+                     "not ROBUST, and Embree's default triangle test is not watertight): 23 of the column's "
+                     "219 rays hit the far side in Mitsuba, while the native BVH's watertight test (as its "
+                     "earlier Möller–Trumbore one did) hits the near side; 30 flips, 7 allowed")
     native, other = render_samples(s), render_mitsuba_samples(s)
     assert (native.labels[..., 0] == 0).mean() > 0.05  # the mesh is in view
     c = compare_samples("mesh", native, other)

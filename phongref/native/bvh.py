@@ -27,27 +27,50 @@ releases the GIL).
   viewed as int32). One ray/box step thus reads one cache line and tests both
   children. A reference ``r >= 0`` is inner node r; ``r < 0`` is a leaf with
   ``~r = first << 3 | (count − 1)`` (so ``max_leaf <= 8``);
-- ``tri`` (F, 9) float32: each triangle's ``p0, e1 = p1 − p0, e2 = p2 − p0`` in
-  leaf order, so a leaf's triangles are contiguous and the edges are computed
-  once (the same float32 differences the ray test would form);
+- ``tri`` (F, 9) float32: each triangle's vertices ``p0, p1, p2`` in leaf order,
+  so a leaf's triangles are contiguous. The vertices themselves, not edges: the
+  watertight test needs a vertex shared by two triangles to be the same numbers
+  in both;
 - ``prim`` (F,) int32: the original face index of each triangle in leaf order.
 
-**Ray test.** Möller–Trumbore in float32, the formula of Mitsuba 3's
-``Mesh::moeller_trumbore`` (``pvec = d × e2``, ``det = e1·pvec``,
-``u = (o − p0)·pvec / det``, ``qvec = (o − p0) × e1``, ``v = d·qvec / det``,
-``t = e2·qvec / det``): a hit needs ``u ≥ 0, v ≥ 0, u + v ≤ 1`` and
-``0 < t < t_max`` (Mitsuba accepts ``0 ≤ t ≤ maxt``; callers offset spawned rays'
-origins, so t = 0 never matters). Both sides of a triangle are hit. The products
-are not fused (numba does not contract them), so a test gives the same bits as
-the same formula in numpy; Dr.Jit's dot and cross use fused multiply-adds, and
-Mitsuba's CPU variants built with Embree (the pip wheels are) trace meshes with
-Embree's own test, so Mitsuba's t agrees to float32 rounding and a ray through
-an edge or a vertex may be decided differently there. A ray in the plane of a
-triangle, and a triangle with p0 = p1 or p0 = p2, give ``det = 0`` and NaN
-``u``, ``v``, which every comparison rejects. A *collinear* triangle of three
-distinct points can leave ``det`` a rounding error away from 0 and then report
-meaningless hits, as the same formula does in Mitsuba; the caller removes such
-triangles if that matters.
+**Ray test.** The watertight test of Woop, Benthin and Wald ("Watertight
+Ray/Triangle Intersection", JCGT 2(1), 2013), in float32. Once per ray: the axis
+``kz`` of the direction's largest ``|d|`` (the first on ties), ``kx = kz + 1``,
+``ky = kz + 2`` (mod 3), and the shear ``Sx = d[kx]/d[kz]``, ``Sy = d[ky]/d[kz]``,
+``Sz = 1/d[kz]`` that maps the ray onto the +z axis. Per triangle: the vertices
+relative to the origin, ``A = p0 − o`` (B, C likewise), sheared,
+``Ax = A[kx] − Sx·A[kz]``, ``Ay = A[ky] − Sy·A[kz]``, and the 2-D edge functions
+``U = Cx·By − Cy·Bx``, ``V = Ax·Cy − Ay·Cx``, ``W = Bx·Ay − By·Ax``; if any of them
+is exactly 0 all three are recomputed in float64 (products of two float32 values
+are exact there, so the sign is exact), as the paper does. The ray hits where U,
+V, W do not have opposite signs (both sides of a triangle are hit), with
+``det = U + V + W``, ``T = (U·A[kz] + V·B[kz] + W·C[kz])·Sz``, ``t = T / det``
+and ``0 < t < t_max`` (Mitsuba accepts ``0 ≤ t ≤ maxt``; callers offset spawned
+rays' origins, so t = 0 never matters); the barycentrics are ``b1 = V / det``,
+``b2 = W / det`` (b2 lowered to ``1 − b1`` in the rare case that rounding puts
+``b1 + b2`` above 1), so that ``p = (1 − b1 − b2)·p0 + b1·p1 + b2·p2``.
+
+*Watertight*: two triangles sharing an edge compute its edge function from the
+same sheared vertex numbers in opposite order, so their values are exact negatives
+of each other (float32 subtraction is antisymmetric), and the sign, exact where
+it is 0, is consistent: a ray through the edge, or through a vertex, hits at least
+one of the triangles around it and never slips through a closed mesh (Möller–
+Trumbore, which Mitsuba's own ``Mesh::moeller_trumbore`` uses, rounds each
+triangle's barycentrics independently and can miss both). The paper swaps kx and
+ky when ``d[kz] < 0`` to keep the winding for back-face culling; that flips the
+signs of U, V, W and det together and changes neither t nor b1, b2, so it is left
+out. The paper scales the depths by Sz before the sum; scaling the sum is one
+multiplication instead of three. Mitsuba's CPU variants built with Embree (the pip
+wheels are) trace meshes with Embree's own triangle test, in a scene built without
+``RTC_SCENE_FLAG_ROBUST``, which is not watertight: hits agree with Mitsuba's except
+within float32 rounding of an edge (where Mitsuba may slip through a closed mesh and
+this test does not), and t to float32 rounding. A ray in the plane of a
+triangle, and a triangle with two equal vertices, give ``U = V = W = 0`` or U, V
+of opposite signs, and no hit. A *collinear* triangle of three distinct points can
+leave ``det`` a rounding error away from 0 and then report meaningless hits, as
+Möller–Trumbore does; the caller removes such triangles if that matters. The
+products are not fused (numba does not contract them), so a test gives the same
+bits as the same formula in numpy.
 
 **Traversal.** Rays go in packets of ``_PACKET`` consecutive rays: a packet whose
 directions have the same sign on every axis (a camera's neighbouring pixels,
@@ -83,7 +106,7 @@ _ZERO = np.float32(0.0)
 _ONE = np.float32(1.0)
 _INF = np.float32(np.inf)
 # Node boxes grow by this fraction of (box extent + largest coordinate) on every
-# side: Möller–Trumbore accepts points a few ulps outside a triangle, and a box
+# side: the float32 ray test accepts points a few ulps outside a triangle, and a box
 # that is exactly tight could then cull a hit that the brute-force test finds.
 _BOX_PAD = np.float32(2.0**-18)
 # The ray/box test accepts a box whose slab interval [t_near, t_far] is empty by
@@ -366,16 +389,15 @@ def _build_subtree(rf, ri, node, start, end, depth, cbox, bounds, offset, count,
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _gather_triangles(vertices, faces, ri, tri, prim):
-    """p0, e1 = p1 − p0, e2 = p2 − p0 of every triangle, and its face index, in leaf order."""
+    """p0, p1, p2 of every triangle, and its face index, in leaf order."""
     for i in range(ri.shape[0]):
         f = ri[i, 6]
         prim[i] = f
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
         for k in range(3):
-            p0 = vertices[a, k]
-            tri[i, k] = p0
-            tri[i, 3 + k] = vertices[b, k] - p0
-            tri[i, 6 + k] = vertices[c, k] - p0
+            tri[i, k] = vertices[a, k]
+            tri[i, 3 + k] = vertices[b, k]
+            tri[i, 6 + k] = vertices[c, k]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -423,7 +445,8 @@ def _pack(bounds, offset, count, n_nodes, nodes, refs, root_box):
 # Traversal
 #
 # Two traversals share the node layout. Packets of _PACKET consecutive rays whose
-# directions have the same signs on all three axes go through the tree together:
+# directions have the same signs on all three axes and the same dominant axis kz
+# (so the same permutation in the watertight test) go through the tree together:
 # every box and triangle test is a loop over the packet's lanes that LLVM turns
 # into SIMD instructions (which is why these loops hold no branches, no builtin
 # min/max and update only two arrays). Other packets trace ray by ray. Both run
@@ -442,24 +465,86 @@ def _inv(x):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _moller_trumbore(tri, k, ox, oy, oz, dx, dy, dz):
-    """(t, u, v) of the ray and triangle k: Mitsuba's Möller–Trumbore formula, in float32."""
-    e1x, e1y, e1z = tri[k, 3], tri[k, 4], tri[k, 5]
-    e2x, e2y, e2z = tri[k, 6], tri[k, 7], tri[k, 8]
-    px = dy * e2z - dz * e2y
-    py = dz * e2x - dx * e2z
-    pz = dx * e2y - dy * e2x
-    inv_det = _ONE / (e1x * px + e1y * py + e1z * pz)
-    tx = ox - tri[k, 0]
-    ty = oy - tri[k, 1]
-    tz = oz - tri[k, 2]
-    u = (tx * px + ty * py + tz * pz) * inv_det
-    qx = ty * e1z - tz * e1y
-    qy = tz * e1x - tx * e1z
-    qz = tx * e1y - ty * e1x
-    v = (dx * qx + dy * qy + dz * qz) * inv_det
-    t = (e2x * qx + e2y * qy + e2z * qz) * inv_det
-    return t, u, v
+def _ray_frame(ox, oy, oz, dx, dy, dz):
+    """The per-ray set-up of the watertight test: (kz, qx, qy, qz, sx, sy, sz).
+
+    kz is the axis of the largest |d| (the first on ties), kx = kz + 1 and ky = kz + 2
+    (mod 3); q = (o[kx], o[ky], o[kz]) is the origin with its axes permuted so, and
+    (sx, sy, sz) = (d[kx]/d[kz], d[ky]/d[kz], 1/d[kz]) the shear.
+    """
+    ax, ay, az = abs(dx), abs(dy), abs(dz)
+    if ax >= ay and ax >= az:
+        return 0, oy, oz, ox, dy / dx, dz / dx, _ONE / dx
+    if ay >= az:
+        return 1, oz, ox, oy, dz / dy, dx / dy, _ONE / dy
+    return 2, ox, oy, oz, dx / dz, dy / dz, _ONE / dz
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _edges64(tri, k, i, j, l, qx, qy, qz, sx, sy):
+    """U, V, W of triangle k recomputed from the float32 sheared vertices in float64.
+
+    The products of two float32 numbers are exact in float64, so the signs are exact;
+    the sheared vertices are the same float32 operations as in the float32 test.
+    """
+    az = tri[k, l] - qz
+    bz = tri[k, 3 + l] - qz
+    cz = tri[k, 6 + l] - qz
+    ax = np.float64((tri[k, i] - qx) - sx * az)
+    ay = np.float64((tri[k, j] - qy) - sy * az)
+    bx = np.float64((tri[k, 3 + i] - qx) - sx * bz)
+    by = np.float64((tri[k, 3 + j] - qy) - sy * bz)
+    cx = np.float64((tri[k, 6 + i] - qx) - sx * cz)
+    cy = np.float64((tri[k, 6 + j] - qy) - sy * cz)
+    return (np.float32(cx * by - cy * bx), np.float32(ax * cy - ay * cx), np.float32(bx * ay - by * ax))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _has_zero_edge(tri, k, i, j, l, qx, qy, qz, sx, sy):
+    """Whether one of triangle k's float32 edge functions is exactly 0 (as in _watertight)."""
+    az = tri[k, l] - qz
+    bz = tri[k, 3 + l] - qz
+    cz = tri[k, 6 + l] - qz
+    ax = (tri[k, i] - qx) - sx * az
+    ay = (tri[k, j] - qy) - sy * az
+    bx = (tri[k, 3 + i] - qx) - sx * bz
+    by = (tri[k, 3 + j] - qy) - sy * bz
+    cx = (tri[k, 6 + i] - qx) - sx * cz
+    cy = (tri[k, 6 + j] - qy) - sy * cz
+    return cx * by - cy * bx == _ZERO or ax * cy - ay * cx == _ZERO or bx * ay - by * ax == _ZERO
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _watertight(tri, k, i, j, l, qx, qy, qz, sx, sy, sz):
+    """(u, v, w, det, tt) of the ray and triangle k; a hit where u, v, w share a sign and 0 < tt/det.
+
+    i, j, l are the ray's kx, ky, kz; q and s come from _ray_frame. The same float32
+    operations, in the same order, as the lanes of _trace_packet.
+    """
+    az = tri[k, l] - qz
+    bz = tri[k, 3 + l] - qz
+    cz = tri[k, 6 + l] - qz
+    ax = (tri[k, i] - qx) - sx * az
+    ay = (tri[k, j] - qy) - sy * az
+    bx = (tri[k, 3 + i] - qx) - sx * bz
+    by = (tri[k, 3 + j] - qy) - sy * bz
+    cx = (tri[k, 6 + i] - qx) - sx * cz
+    cy = (tri[k, 6 + j] - qy) - sy * cz
+    u = cx * by - cy * bx
+    v = ax * cy - ay * cx
+    w = bx * ay - by * ax
+    if u == _ZERO or v == _ZERO or w == _ZERO:
+        u, v, w = _edges64(tri, k, i, j, l, qx, qy, qz, sx, sy)
+    det = u + v + w
+    tt = (u * az + v * bz + w * cz) * sz
+    return u, v, w, det, tt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _accept(u, v, w, t, best):
+    """Whether u, v, w do not have opposite signs and 0 < t < best."""
+    return (((u >= _ZERO) & (v >= _ZERO) & (w >= _ZERO)) | ((u <= _ZERO) & (v <= _ZERO) & (w <= _ZERO))) \
+        & (t > _ZERO) & (t < best)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -481,11 +566,13 @@ def _box_entry(root_box, ox, oy, oz, ix, iy, iz, best):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _trace_one(nodes, refs, tri, ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, best, any_hit, stack_ref, stack_t):
+def _trace_one(nodes, refs, tri, ref, ox, oy, oz, ix, iy, iz, kz, qx, qy, qz, sx, sy, sz, best, any_hit,
+               stack_ref, stack_t):
     """One ray through the subtree ``ref`` (whose box the ray is known to enter).
 
-    Returns (t, k): the nearest hit before ``best`` and its triangle in leaf order,
-    or (best, -1). With any_hit it returns at the first hit found.
+    (kz, q, s) is the ray's frame from _ray_frame. Returns (t, k): the nearest hit
+    before ``best`` and its triangle in leaf order, or (best, -1). With any_hit it
+    returns at the first hit found.
     """
     # The slab planes a ray meets first: lo where the direction is positive. With
     # them fixed per ray the box test needs no min/max per axis.
@@ -493,6 +580,8 @@ def _trace_one(nodes, refs, tri, ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, best, 
     ny = 1 if iy >= 0 else 4
     nz = 2 if iz >= 0 else 5
     fx, fy, fz = 3 - nx, 5 - ny, 7 - nz
+    ti = (kz + 1) % 3
+    tj = (kz + 2) % 3
     hit = -1
     sp = 0
     while True:
@@ -533,8 +622,9 @@ def _trace_one(nodes, refs, tri, ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, best, 
             code = ~ref
             first = code >> 3
             for k in range(first, first + (code & 7) + 1):
-                t, u, v = _moller_trumbore(tri, k, ox, oy, oz, dx, dy, dz)
-                if u >= _ZERO and v >= _ZERO and u + v <= _ONE and t > _ZERO and t < best:
+                u, v, w, det, tt = _watertight(tri, k, ti, tj, kz, qx, qy, qz, sx, sy, sz)
+                t = tt / det
+                if _accept(u, v, w, t, best):
                     best = t
                     hit = k
             if any_hit and hit >= 0:
@@ -552,17 +642,20 @@ def _trace_one(nodes, refs, tri, ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, best, 
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _trace_packet(nodes, refs, tri, ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, best, hit, any_hit,
-                  stack_ref, stack_t, e0, e1):
-    """A packet of rays with common direction signs through the subtree ``ref``.
+def _trace_packet(nodes, refs, tri, ref, ox, oy, oz, ix, iy, iz, kz, qx, qy, qz, sx, sy, sz, best, hit,
+                  any_hit, stack_ref, stack_t, e0, e1, zf):
+    """A packet of rays with common direction signs and a common kz through the subtree ``ref``.
 
     Updates best (nearest t so far) and hit (leaf-order triangle) per lane; a lane
-    with best < 0 takes no part. With any_hit a lane stops at its first hit.
+    with best < 0 takes no part. With any_hit a lane stops at its first hit. zf is
+    scratch (one int32 per lane).
     """
     nx = 0 if ix[0] >= 0 else 3
     ny = 1 if iy[0] >= 0 else 4
     nz = 2 if iz[0] >= 0 else 5
     fx, fy, fz = 3 - nx, 5 - ny, 7 - nz
+    ti = (kz + 1) % 3
+    tj = (kz + 2) % 3
     sp = 0
     top = -_ONE
     for lane in range(_PACKET):
@@ -576,12 +669,12 @@ def _trace_packet(nodes, refs, tri, ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, bes
             bfx, bfy, bfz = nodes[ref, 6 + fx], nodes[ref, 6 + fy], nodes[ref, 6 + fz]
             for lane in range(_PACKET):
                 x, y, z = ox[lane], oy[lane], oz[lane]
-                sx, sy, sz = ix[lane], iy[lane], iz[lane]
-                tn = _mx(_mx(_mx((anx - x) * sx, (any_ - y) * sy), (anz - z) * sz), _ZERO)
-                tf = _mn(_mn(_mn((afx - x) * sx, (afy - y) * sy), (afz - z) * sz), best[lane])
+                gx, gy, gz = ix[lane], iy[lane], iz[lane]
+                tn = _mx(_mx(_mx((anx - x) * gx, (any_ - y) * gy), (anz - z) * gz), _ZERO)
+                tf = _mn(_mn(_mn((afx - x) * gx, (afy - y) * gy), (afz - z) * gz), best[lane])
                 e0[lane] = tn if tn <= tf * _T_FAR_SCALE else _INF
-                tn = _mx(_mx(_mx((bnx - x) * sx, (bny - y) * sy), (bnz - z) * sz), _ZERO)
-                tf = _mn(_mn(_mn((bfx - x) * sx, (bfy - y) * sy), (bfz - z) * sz), best[lane])
+                tn = _mx(_mx(_mx((bnx - x) * gx, (bny - y) * gy), (bnz - z) * gz), _ZERO)
+                tf = _mn(_mn(_mn((bfx - x) * gx, (bfy - y) * gy), (bfz - z) * gz), best[lane])
                 e1[lane] = tn if tn <= tf * _T_FAR_SCALE else _INF
             m0 = _INF
             m1 = _INF
@@ -614,30 +707,51 @@ def _trace_packet(nodes, refs, tri, ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, bes
             code = ~ref
             first = code >> 3
             for k in range(first, first + (code & 7) + 1):
-                p0x, p0y, p0z = tri[k, 0], tri[k, 1], tri[k, 2]
-                e1x, e1y, e1z = tri[k, 3], tri[k, 4], tri[k, 5]
-                e2x, e2y, e2z = tri[k, 6], tri[k, 7], tri[k, 8]
+                # _watertight, written out so that the lane loop vectorises, with the vertices'
+                # coordinates in the packet's (kx, ky, kz) order. Lanes with an edge function of
+                # exactly 0 are rejected here (strict signs) and flagged in zf (by the product,
+                # which may also flag an underflow: harmless), for the scalar test below with
+                # its float64 fallback. A reduction inside the loop would keep LLVM from using
+                # 8-lane vectors, hence the flags array. Signs by min/max: fewer compares.
+                pax, pay, paz = tri[k, ti], tri[k, tj], tri[k, kz]
+                pbx, pby, pbz = tri[k, 3 + ti], tri[k, 3 + tj], tri[k, 3 + kz]
+                pcx, pcy, pcz = tri[k, 6 + ti], tri[k, 6 + tj], tri[k, 6 + kz]
                 kk = np.int32(k)
                 for lane in range(_PACKET):
-                    # _moller_trumbore, written out so that the lane loop vectorises.
-                    ddx, ddy, ddz = dx[lane], dy[lane], dz[lane]
-                    px = ddy * e2z - ddz * e2y
-                    py = ddz * e2x - ddx * e2z
-                    pz = ddx * e2y - ddy * e2x
-                    inv_det = _ONE / (e1x * px + e1y * py + e1z * pz)
-                    tx = ox[lane] - p0x
-                    ty = oy[lane] - p0y
-                    tz = oz[lane] - p0z
-                    u = (tx * px + ty * py + tz * pz) * inv_det
-                    qx = ty * e1z - tz * e1y
-                    qy = tz * e1x - tx * e1z
-                    qz = tx * e1y - ty * e1x
-                    v = (ddx * qx + ddy * qy + ddz * qz) * inv_det
-                    t = (e2x * qx + e2y * qy + e2z * qz) * inv_det
+                    x, y, z = qx[lane], qy[lane], qz[lane]
+                    hx, hy, hz = sx[lane], sy[lane], sz[lane]
+                    az = paz - z
+                    bz = pbz - z
+                    cz = pcz - z
+                    ax = (pax - x) - hx * az
+                    ay = (pay - y) - hy * az
+                    bx = (pbx - x) - hx * bz
+                    by = (pby - y) - hy * bz
+                    cx = (pcx - x) - hx * cz
+                    cy = (pcy - y) - hy * cz
+                    u = cx * by - cy * bx
+                    v = ax * cy - ay * cx
+                    w = bx * ay - by * ax
+                    det = u + v + w
+                    t = ((u * az + v * bz + w * cz) * hz) / det
                     b = best[lane]
-                    ok = (u >= _ZERO) & (v >= _ZERO) & (u + v <= _ONE) & (t > _ZERO) & (t < b)
+                    zf[lane] = np.int32(1) if u * v * w == _ZERO else np.int32(0)
+                    ok = ((_mn(_mn(u, v), w) > _ZERO) | (_mx(_mx(u, v), w) < _ZERO)) & (t > _ZERO) & (t < b)
                     best[lane] = t if ok else b
                     hit[lane] = kk if ok else hit[lane]
+                flagged = np.int32(0)
+                for lane in range(_PACKET):
+                    flagged |= zf[lane]
+                if flagged != 0:
+                    for lane in range(_PACKET):
+                        x, y, z = qx[lane], qy[lane], qz[lane]
+                        if _has_zero_edge(tri, k, ti, tj, kz, x, y, z, sx[lane], sy[lane]):
+                            u, v, w, det, tt = _watertight(tri, k, ti, tj, kz, x, y, z, sx[lane], sy[lane],
+                                                           sz[lane])
+                            t = tt / det
+                            if _accept(u, v, w, t, best[lane]):
+                                best[lane] = t
+                                hit[lane] = kk
             if any_hit:
                 # A lane that has found a blocker is done: a negative best takes it out.
                 for lane in range(_PACKET):
@@ -673,12 +787,15 @@ def _trace_kernel(nodes, refs, root_box, root_ref, tri, prim, o, d, t_max, any_h
     for item in prange(n_items):
         stack_ref = np.empty(_STACK, np.int32)
         stack_t = np.empty(_STACK, np.float32)
-        lanes = np.empty((12, _PACKET), np.float32)
+        lanes = np.empty((15, _PACKET), np.float32)
         ox, oy, oz = lanes[0], lanes[1], lanes[2]
-        dx, dy, dz = lanes[3], lanes[4], lanes[5]
+        qx, qy, qz = lanes[3], lanes[4], lanes[5]
         ix, iy, iz = lanes[6], lanes[7], lanes[8]
-        best, e0, e1 = lanes[9], lanes[10], lanes[11]
+        sx, sy, sz = lanes[9], lanes[10], lanes[11]
+        best, e0, e1 = lanes[12], lanes[13], lanes[14]
         hit = np.empty(_PACKET, np.int32)
+        kz = np.empty(_PACKET, np.int32)
+        zf = np.empty(_PACKET, np.int32)
         for pk in range(item * _ITEM_PACKETS, min(n_packets, (item + 1) * _ITEM_PACKETS)):
             r0 = pk * _PACKET
             live = min(_PACKET, n - r0)
@@ -687,13 +804,16 @@ def _trace_kernel(nodes, refs, root_box, root_ref, tri, prim, o, d, t_max, any_h
                 # Lanes past the last ray copy the first one and take no part (best < 0).
                 r = r0 + lane if lane < live else r0
                 ro = r * o_step
-                ox[lane], oy[lane], oz[lane] = o[ro, 0], o[ro, 1], o[ro, 2]
-                dx[lane], dy[lane], dz[lane] = d[r, 0], d[r, 1], d[r, 2]
-                ix[lane], iy[lane], iz[lane] = _inv(dx[lane]), _inv(dy[lane]), _inv(dz[lane])
+                x, y, z = o[ro, 0], o[ro, 1], o[ro, 2]
+                ddx, ddy, ddz = d[r, 0], d[r, 1], d[r, 2]
+                ox[lane], oy[lane], oz[lane] = x, y, z
+                ix[lane], iy[lane], iz[lane] = _inv(ddx), _inv(ddy), _inv(ddz)
+                kz[lane], qx[lane], qy[lane], qz[lane], sx[lane], sy[lane], sz[lane] = _ray_frame(
+                    x, y, z, ddx, ddy, ddz)
                 best[lane] = t_max[r * t_step] if lane < live else -_ONE
                 hit[lane] = -1
                 if (ix[lane] >= 0) != (ix[0] >= 0) or (iy[lane] >= 0) != (iy[0] >= 0) or \
-                        (iz[lane] >= 0) != (iz[0] >= 0):
+                        (iz[lane] >= 0) != (iz[0] >= 0) or kz[lane] != kz[0]:
                     coherent = False
             if not empty:
                 if coherent and live > 1:
@@ -703,28 +823,40 @@ def _trace_kernel(nodes, refs, root_box, root_ref, tri, prim, o, d, t_max, any_h
                                       best[lane]) < _INF:
                             enter = True
                     if enter:
-                        _trace_packet(nodes, refs, tri, root_ref, ox, oy, oz, dx, dy, dz, ix, iy, iz, best,
-                                      hit, any_hit, stack_ref, stack_t, e0, e1)
+                        _trace_packet(nodes, refs, tri, root_ref, ox, oy, oz, ix, iy, iz, kz[0], qx, qy, qz,
+                                      sx, sy, sz, best, hit, any_hit, stack_ref, stack_t, e0, e1, zf)
                 else:
                     for lane in range(live):
                         if _box_entry(root_box, ox[lane], oy[lane], oz[lane], ix[lane], iy[lane], iz[lane],
                                       best[lane]) < _INF:
                             best[lane], hit[lane] = _trace_one(
-                                nodes, refs, tri, root_ref, ox[lane], oy[lane], oz[lane], dx[lane],
-                                dy[lane], dz[lane], ix[lane], iy[lane], iz[lane], best[lane], any_hit,
-                                stack_ref, stack_t)
+                                nodes, refs, tri, root_ref, ox[lane], oy[lane], oz[lane], ix[lane], iy[lane],
+                                iz[lane], kz[lane], qx[lane], qy[lane], qz[lane], sx[lane], sy[lane],
+                                sz[lane], best[lane], any_hit, stack_ref, stack_t)
             for lane in range(live):
                 r = r0 + lane
                 k = hit[lane]
-                if k >= 0:
-                    # Recompute the winner's barycentrics (the SIMD loop keeps only t and k):
-                    # the same operations on the same values give the same t, u, v.
-                    t, u, v = _moller_trumbore(tri, k, ox[lane], oy[lane], oz[lane], dx[lane], dy[lane],
-                                               dz[lane])
-                    out_t[r] = t
+                if k >= 0 and any_hit:
+                    # Shadow rays need only whether something is hit.
+                    out_t[r] = _ZERO
                     out_prim[r] = prim[k]
-                    out_b1[r] = u
-                    out_b2[r] = v
+                    out_b1[r] = _ZERO
+                    out_b2[r] = _ZERO
+                elif k >= 0:
+                    # Recompute the winner's barycentrics (the SIMD loop keeps only t and k):
+                    # the same operations on the same values give the same U, V, W and det.
+                    # best already holds t = T / det, bit for bit.
+                    c = kz[lane]
+                    u, v, w, det, tt = _watertight(tri, k, (c + 1) % 3, (c + 2) % 3, c, qx[lane], qy[lane],
+                                                   qz[lane], sx[lane], sy[lane], sz[lane])
+                    b1 = v / det
+                    b2 = w / det
+                    if b1 + b2 > _ONE:
+                        b2 = _ONE - b1
+                    out_t[r] = best[lane]
+                    out_prim[r] = prim[k]
+                    out_b1[r] = b1
+                    out_b2[r] = b2
                 else:
                     out_t[r] = _INF
                     out_prim[r] = -1
@@ -756,7 +888,7 @@ class BVH:
         Reference of the root: ``r >= 0`` is inner node r, ``r < 0`` a leaf with
         ``~r = first << 3 | (count − 1)``: triangles ``first … first + count − 1`` in leaf order.
     tri : numpy.ndarray
-        (F, 9) float32 ``p0, p1 − p0, p2 − p0`` per triangle, in leaf order.
+        (F, 9) float32 ``p0, p1, p2`` per triangle, in leaf order.
     prim : numpy.ndarray
         (F,) int32 original face index of each triangle in leaf order.
     """

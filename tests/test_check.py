@@ -394,3 +394,13 @@ def test_show_parses_as_the_same_scene(capsys, name):
 
 def test_show_unknown_name(capsys):
     _one_line_error(*run_cli(["show", "no_such_setup"], capsys)[::2], "no_such_setup")
+
+
+def test_an_exr_too_large_is_refused_from_its_header(tmp_path, capsys):
+    import OpenEXR
+
+    path = tmp_path / "wide.exr"
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    OpenEXR.File(header, {"RGB": np.zeros((17, 16385, 3), np.float32)}).write(str(path))
+    rc, _, err = run_cli(["check", str(path), "--against", "phong"], capsys)
+    _one_line_error(rc, err, "16385x17 pixels", "at most 16384")

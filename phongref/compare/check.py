@@ -108,7 +108,20 @@ def _read_exr(path: Path) -> LoadedImage:
     import OpenEXR
 
     from phongref.image import read_exr, silenced_stderr
+    from phongref.memory import require_memory
+    from phongref.scene import MAX_SIZE
 
+    # The size from the header first, as for PNGs: a small file may claim a huge image.
+    try:
+        with silenced_stderr(), OpenEXR.File(str(path), header_only=True) as f:
+            lo, hi = f.header()["dataWindow"]
+        width, height = int(hi[0] - lo[0] + 1), int(hi[1] - lo[1] + 1)
+    except Exception:  # not an EXR at all: read_exr below says so in its own words
+        width = height = 0
+    if width > MAX_SIZE or height > MAX_SIZE:
+        raise PhongrefError(f"{path}: {width}x{height} pixels; phongref checks images of at most "
+                            f"{MAX_SIZE} pixels on each side")
+    require_memory(width * height * CHECK_BYTES_PER_PIXEL, f"checking {path.name} ({width}x{height})")
     notes: list[str] = []
     try:
         image = read_exr(path)

@@ -27,15 +27,7 @@ import time
 import tracemalloc
 
 import numpy as np
-
-
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from common import best_of  # benchmarks/ is the script's own folder
 
 
 def main() -> int:

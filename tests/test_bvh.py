@@ -165,23 +165,11 @@ def _cross(a, b):
 
 
 def icosphere(subdiv: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unit icosphere: an icosahedron whose faces are split in four `subdiv` times (CCW outward)."""
-    t = (1 + 5 ** 0.5) / 2
-    v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
-                  [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], float)
-    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
-                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
-                  [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    for _ in range(subdiv):
-        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        keys, inv = np.unique(e[:, 0] * len(v) + e[:, 1], return_inverse=True)
-        mid = v[keys // len(v)] + v[keys % len(v)]
-        m = inv.reshape(3, -1) + len(v)
-        v = np.concatenate([v, mid / np.linalg.norm(mid, axis=1, keepdims=True)])
-        f = np.concatenate([np.stack([f[:, 0], m[0], m[2]], 1), np.stack([f[:, 1], m[1], m[0]], 1),
-                            np.stack([f[:, 2], m[2], m[1]], 1), m.T])
-    return v.astype(np.float32), f.astype(np.int32)
+    """Vertices and faces of phongref's unit icosphere (writable copies)."""
+    from phongref.scene.meshes import icosphere as generate
+
+    mesh = generate(subdiv, 1.0)
+    return mesh.vertices.copy(), mesh.faces.copy()
 
 
 def check_nearest(bvh: BVH, vertices, faces, o, d, t_max=np.inf) -> np.ndarray:

@@ -35,6 +35,7 @@ from phongref.compare.thresholds import (
     INDEPENDENT_FAIL,
     INDEPENDENT_MIN_SIDE,
     Check,
+    Judged,
     evaluate,
     format_number,
 )
@@ -407,7 +408,7 @@ def worst_region(err: np.ndarray, abs_diff: np.ndarray, fail: float = INDEPENDEN
 
 
 @dataclass
-class CheckResult:
+class CheckResult(Judged):
     """One image checked against one setup."""
 
     image_path: str
@@ -422,14 +423,6 @@ class CheckResult:
     err_map: np.ndarray
     abs_diff: np.ndarray
     notes: list[str] = field(default_factory=list)
-
-    @property
-    def passed(self) -> bool:
-        return all(c.passed for c in self.checks)
-
-    @property
-    def failures(self) -> list[Check]:
-        return [c for c in self.checks if not c.passed]
 
     def as_dict(self) -> dict:
         h, w = self.image.shape[:2]

@@ -13,7 +13,8 @@ from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
 
 from phongref.compare.metrics import Metrics
 
-__all__ = ["Threshold", "Check", "DEFAULTS", "OVERRIDES", "IDIFF_FAIL", "thresholds_for", "evaluate"]
+__all__ = ["Threshold", "Check", "Judged", "DEFAULTS", "OVERRIDES", "IDIFF_FAIL", "thresholds_for",
+           "evaluate", "INDEPENDENT_FAIL", "AA_RADIUS", "INDEPENDENT", "INDEPENDENT_MIN_SIDE"]
 
 #: idiff's per-pixel ``-fail`` level (linear, largest channel): a pixel over it
 #: counts towards ``fail_percent``.
@@ -67,6 +68,22 @@ class Check:
                 "threshold": self.threshold.value, "measured": self.measured,
                 "passed": self.passed, "would_pass_at": self.would_pass_at,
                 "reason": self.threshold.reason}
+
+
+class Judged:
+    """Anything judged by a list of ``checks``: it passes when every check holds."""
+
+    checks: list[Check]
+
+    @property
+    def passed(self) -> bool:
+        """Whether every check holds."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failures(self) -> list[Check]:
+        """The checks that do not hold."""
+        return [c for c in self.checks if not c.passed]
 
 
 def format_number(x: float) -> str:
@@ -225,4 +242,3 @@ INDEPENDENT: dict[str, Threshold] = {t.metric: t for t in (
 #: antialiasing differences approach the thresholds above.
 INDEPENDENT_MIN_SIDE = 48
 
-__all__ += ["INDEPENDENT_FAIL", "AA_RADIUS", "INDEPENDENT", "INDEPENDENT_MIN_SIDE"]

@@ -19,7 +19,7 @@ import numpy as np
 
 from phongref import setups
 from phongref.compare.metrics import Maps, Metrics, compute_metrics
-from phongref.compare.thresholds import DEFAULTS, IDIFF_FAIL, Check, evaluate, thresholds_for
+from phongref.compare.thresholds import DEFAULTS, IDIFF_FAIL, Check, Judged, evaluate, thresholds_for
 from phongref.errors import PhongrefError
 from phongref.native.film import SampleImage, box_filter, label_boundary
 from phongref.scene import Scene
@@ -96,7 +96,7 @@ FLIP_TOLERANCE = DEFAULTS["max_rel"].value
 
 
 @dataclass
-class Comparison:
+class Comparison(Judged):
     """One native render next to its Mitsuba counterpart, measured and judged.
 
     ``flips`` is None for a comparison of pixels only (the stored reference
@@ -112,14 +112,6 @@ class Comparison:
     checks: list[Check]
     seconds: dict[str, float] = field(default_factory=dict)
     flips: EdgeFlips | None = None
-
-    @property
-    def passed(self) -> bool:
-        return all(c.passed for c in self.checks)
-
-    @property
-    def failures(self) -> list[Check]:
-        return [c for c in self.checks if not c.passed]
 
     def as_dict(self) -> dict:
         return {"name": self.name, "against": self.against, "passed": self.passed,

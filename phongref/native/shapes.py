@@ -206,8 +206,9 @@ class Geometry:
                 uv[sel] = self._uv(i, p[sel], None if xy is None or isinstance(obj, MeshObject)
                                    else (xy[0][idx][sel], xy[1][idx][sel]), prim[sel], bary)
         if any(isinstance(obj, Sphere) for obj in self.objects):
-            spheres = np.isin(which, [i for i, o in enumerate(self.objects) if isinstance(o, Sphere)])
-            n[spheres] *= (1 / np.sqrt(dot(n[spheres], n[spheres])))[:, None]
+            # Sphere normals are p - centre; the others are unit already (renormalising costs less
+            # than selecting the sphere hits).
+            n *= (1 / np.sqrt(dot(n, n)))[:, None]
         ns = n
         if meshes:
             ns = n.copy()

@@ -121,7 +121,8 @@ def define() -> type:
             for emitter in scene.emitters():
                 contrib, sees = self._light(scene, emitter, si, bsdf, ctx, valid)
                 L += contrib
-                seen[int(emitter.id().rsplit("_", 1)[1])] = dr.select(valid, sees, False)
+                if self.label_lights >= 0:  # the labels' light index is read off the id light_<j>
+                    seen[int(emitter.id().rsplit("_", 1)[1])] = dr.select(valid, sees, False)
             if self.depth_cue:
                 dist = dr.norm(si.p - self.eye)
                 w = dr.clip((dist - self.dc_near) / (self.dc_far - self.dc_near), 0.0, 1.0)

@@ -362,8 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-gallery", action="store_true", help="skip the sphere galleries")
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("gallery", help="render Foley's Kd / Ka / specular sphere figures with both renderers")
-    p.add_argument("which", nargs="?", default="all", choices=("kd", "ka", "specular", "all"))
+    p = sub.add_parser("gallery", help="render Foley's Kd / Ka / specular sphere figures and the shading "
+                       "modes (flat, Gouraud, Phong) with both renderers")
+    p.add_argument("which", nargs="?", default="all", choices=("kd", "ka", "specular", "shading", "all"))
     p.add_argument("-o", "--output", default="reports/gallery", help="folder (default: reports/gallery/)")
     p.add_argument("--encoding", choices=ENCODINGS, default="linear",
                    help="display encoding (default: linear, as Foley's figures)")

@@ -12,6 +12,9 @@ Foley, van Dam, Feiner, Hughes, *Computer Graphics: Principles and Practice*,
 2nd ed., Addison-Wesley 1990, chapter 16 ("Illumination and Shading").
 Blinn, "Models of light reflection for computer synthesized pictures",
 SIGGRAPH 1977.
+Gouraud, "Continuous shading of curved surfaces", IEEE Trans. Computers
+C-20(6), 1971. Phong, "Illumination for computer generated pictures",
+CACM 18(6), 1975.
 """
 
 from __future__ import annotations
@@ -32,6 +35,9 @@ __all__ = [
     "reflect_dot_view",
     "halfway_dot_normal",
     "phong_specular",
+    "barycentric_interpolation",
+    "phong_normal",
+    "flat_point",
 ]
 
 
@@ -217,3 +223,46 @@ def phong_specular(
     lobe = np.fmin(np.fmax(R_dot_V, 0), 1) ** np.asarray(n) * (np.asarray(N_dot_L) > 0)
     scale = np.asarray(fatt) * np.asarray(ks) * lobe
     return np.asarray(Os) * _scalar(scale) * np.asarray(Ip)
+
+
+def barycentric_interpolation(values: ArrayLike, bary: ArrayLike) -> np.ndarray:
+    """``b0·v0 + b1·v1 + b2·v2`` with ``b0 = 1 − b1 − b2``: Gouraud's interpolation of intensities.
+
+    Gouraud (1971; Foley et al. §16.2.4) interpolates the intensities computed
+    at a polygon's vertices across it. ``values`` holds each sample's three
+    corner values, shape ``(..., 3, C)``; ``bary`` the barycentrics
+    ``(b1, b2)`` of the sample in its triangle, shape ``(..., 2)``. These are
+    3-D (perspective-correct) barycentrics, as a ray caster finds them; Foley's
+    scanline form, linear in screen space, differs on a receding surface.
+
+    Examples
+    --------
+    >>> barycentric_interpolation([[[0.0], [1.0], [2.0]]], [[0.25, 0.5]]).tolist()
+    [[1.25]]
+    """
+    values, bary = np.asarray(values), np.asarray(bary)
+    b1, b2 = bary[..., 0:1], bary[..., 1:2]
+    return (1 - b1 - b2) * values[..., 0, :] + b1 * values[..., 1, :] + b2 * values[..., 2, :]
+
+
+def phong_normal(normals: ArrayLike, bary: ArrayLike) -> np.ndarray:
+    """``N = normalize(Σ b_i·N_i)``: Phong's interpolated normal (Phong 1975; Foley et al. §16.2.5).
+
+    ``normals`` holds each sample's three unit vertex normals ``(..., 3, 3)``;
+    the model is then evaluated with N at every sample. Mitsuba forms its
+    shading normal the same way.
+    """
+    n = barycentric_interpolation(normals, bary)
+    return n / np.sqrt(dot(n, n))[..., None]
+
+
+def flat_point(corners: ArrayLike) -> np.ndarray:
+    """The point where flat shading evaluates the model: the triangle's centroid ``(p0 + p1 + p2)/3``.
+
+    Flat (constant) shading evaluates the model once per polygon (Foley et
+    al. §16.2.3) and leaves open where; phongref takes the centroid, with the
+    face normal, so the value is the one at the polygon's mean point.
+    ``corners`` is ``(..., 3, 3)``: three vertices per triangle.
+    """
+    c = np.asarray(corners)
+    return (c[..., 0, :] + c[..., 1, :] + c[..., 2, :]) / 3

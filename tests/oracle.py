@@ -164,19 +164,43 @@ def geometric_normal(obj, p: Vec) -> Vec:
 
 
 def shade_ray(scene, o: Vec, d: Vec) -> tuple[float, float, float]:
-    """Foley eq. 16.15 plus emission and depth cueing, written out for one ray."""
+    """Foley eq. 16.15 plus emission and depth cueing, written out for one ray.
+
+    On a flat mesh the model is evaluated at the hit triangle's centroid with
+    its face normal; on a Gouraud mesh at its three vertices with their
+    vertex normals, blended by the hit's barycentrics; elsewhere at the hit.
+    """
     hit = nearest(scene, o, d)
     if hit is None:
         return tuple(scene.render.background)
     t, k = hit
     obj = scene.objects[k]
-    mat = scene.materials[obj.material]
+    eye = tuple(map(float, scene.camera.origin))
+    if obj.type == "mesh" and obj.shading in ("flat", "gouraud"):
+        tri, b1, b2 = _MESH_HITS[id(obj)]
+        f = obj.faces[tri]
+        v = obj.vertices[f].astype(np.float64)
+        if obj.shading == "flat":
+            c = tuple((v[0] + v[1] + v[2]) / 3)
+            n = unit(tuple(np.cross(v[1] - v[0], v[2] - v[0])))
+            return point_radiance(scene, obj, c, n, n, unit(sub(eye, c)))
+        corners = []
+        for i in range(3):
+            p = tuple(v[i])
+            n = unit(tuple(obj.normals[f[i]].astype(np.float64)))
+            corners.append(point_radiance(scene, obj, p, n, n, unit(sub(eye, p))))
+        return tuple((1 - b1 - b2) * corners[0][c] + b1 * corners[1][c] + b2 * corners[2][c] for c in range(3))
     p = add(o, mul(d, t))
-    N = normal_at(obj, p)
-    Ng = geometric_normal(obj, p)
-    V = mul(d, -1.0)
+    return point_radiance(scene, obj, p, normal_at(obj, p), geometric_normal(obj, p), mul(d, -1.0))
+
+
+def point_radiance(scene, obj, p: Vec, N: Vec, Ng: Vec, V: Vec) -> tuple[float, float, float]:
+    """The local model at point p of obj, shading normal N, geometric normal Ng, towards the viewer V."""
+    mat = scene.materials[obj.material]
     if vdot(N, V) < 0:
         N = mul(N, -1.0)  # two-sided surfaces
+    to_eye = sub(p, tuple(map(float, scene.camera.origin)))
+    eye_dist = math.sqrt(vdot(to_eye, to_eye))
     out = []
     for c in range(3):
         I = mat.ki[c] + scene.ambient[c] * mat.ka * mat.Od[c]
@@ -213,12 +237,12 @@ def shade_ray(scene, o: Vec, d: Vec) -> tuple[float, float, float]:
             I += fatt * light.intensity[c] * (mat.kd * mat.Od[c] * NL + spec)
         cue = scene.depth_cue
         if cue is not None:
-            if t <= cue.near:
+            if eye_dist <= cue.near:
                 so = cue.s_near
-            elif t >= cue.far:
+            elif eye_dist >= cue.far:
                 so = cue.s_far
             else:
-                so = cue.s_far + (t - cue.far) * (cue.s_near - cue.s_far) / (cue.near - cue.far)
+                so = cue.s_far + (eye_dist - cue.far) * (cue.s_near - cue.s_far) / (cue.near - cue.far)
             I = so * I + (1 - so) * cue.colour[c]
         out.append(I)
     return (out[0], out[1], out[2])

@@ -69,7 +69,7 @@ def test_a_mesh_file_is_found_relative_to_the_scene_file(tmp_path):
     (mesh({"kind": "uv_sphere", "rings": 1}), "objects[0].generate.rings", ""),
     (mesh({"kind": "uv_sphere", "spokes": 3}), "objects[0].generate", "spokes"),
     (mesh(UV_SPHERE, shading="smooth"), "objects[0].shading", "must be one of"),
-    (mesh(UV_SPHERE, shading="gouraud"), "objects[0].shading", "not implemented yet"),
+    (mesh(UV_SPHERE, shading=3), "objects[0].shading", "string"),
     (mesh(file="/no/such/mesh.obj"), "objects[0].file", "/no/such/mesh.obj"),
     (mesh(UV_SPHERE, transform=[{"translate": [9e5, 0.0, 0.0]}, {"scale": 2.0}]), "objects[0]", "1e+06"),
 ])

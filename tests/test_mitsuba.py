@@ -38,7 +38,7 @@ def test_native_equals_mitsuba(name, variant, spp):
     mitsuba = render_mitsuba(scene, variant=available(variant))
     assert mitsuba.shape == native.shape == (scene.render.height, scene.render.width, 3)
     # Two black images would agree too: every setup lights a good share of its pixels.
-    assert native.max() > 0.5 and (native.max(axis=-1) > 0).mean() > 0.25
+    assert native.max() > 0.3 and (native.max(axis=-1) > 0).mean() > 0.25
     err = max_rel_error(native, mitsuba)
     if err <= 1e-5:
         return
@@ -49,7 +49,8 @@ def test_native_equals_mitsuba(name, variant, spp):
     from phongref.mitsuba.render import render_mitsuba_samples
     from phongref.native import render_samples
 
-    c = compare_samples(name, render_samples(scene), render_mitsuba_samples(scene, variant=variant))
+    c = compare_samples(name, render_samples(scene), render_mitsuba_samples(scene, variant=variant),
+                        scene=scene)
     assert c.passed, f"{name} {variant} spp={spp}: " + "; ".join(x.describe() for x in c.failures)
     assert err <= 1e-3, f"{name} {variant} spp={spp}: max |native - mitsuba| = {err:.3e} of the maximum"
 

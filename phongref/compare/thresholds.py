@@ -13,7 +13,8 @@ from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
 
 from phongref.compare.metrics import Metrics
 
-__all__ = ["Threshold", "Check", "Judged", "DEFAULTS", "OVERRIDES", "IDIFF_FAIL", "thresholds_for",
+__all__ = ["Threshold", "Check", "Judged", "DEFAULTS", "OVERRIDES", "SCENE_OVERRIDES", "scene_traits",
+           "IDIFF_FAIL", "thresholds_for",
            "evaluate", "INDEPENDENT_FAIL", "AA_RADIUS", "INDEPENDENT", "INDEPENDENT_MIN_SIDE"]
 
 #: idiff's per-pixel ``-fail`` level (linear, largest channel): a pixel over it
@@ -135,6 +136,24 @@ OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
 }
 
 
+#: Loosened metrics for any comparison whose scene has a property, by property (see scene_traits).
+SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
+    # Mitsuba's mesh_attribute texture forms each hit's barycentrics again from si.p, by least
+    # squares in float32; the native ones are formed in float64.
+    "gouraud": {"max_rel": (1.5e-4, "a Gouraud-shaded mesh: Mitsuba's mesh_attribute recomputes the "
+                                    "barycentrics from the hit point in float32 (measured up to 9e-5 of "
+                                    "the maximum from a float64 evaluation; the native renderer 6e-6)")},
+}
+
+
+def scene_traits(scene) -> set[str]:
+    """The properties of ``scene`` that :data:`SCENE_OVERRIDES` knows (``"gouraud"``)."""
+    from phongref.scene import MeshObject
+
+    return {"gouraud"} if any(isinstance(o, MeshObject) and o.shading == "gouraud"
+                              for o in scene.objects) else set()
+
+
 #: Share of all samples that may be edge flips (label-aware comparison).
 EDGE_FLIP_SHARE = 1e-4
 
@@ -166,16 +185,20 @@ def edge_flip_threshold(samples: int) -> Threshold:
                      f"9 spp)")
 
 
-def thresholds_for(name: str, samples: int | None = None) -> list[Threshold]:
+def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Threshold]:
     """The thresholds of a named comparison: defaults with its overrides.
 
     With ``samples`` (a label-aware comparison of that many samples), the
-    label checks too.
+    label checks too; with ``scene``, the overrides of its traits
+    (:data:`SCENE_OVERRIDES`).
     """
+    overrides = dict(OVERRIDES.get(name, {}))
+    for trait in sorted(scene_traits(scene)) if scene is not None else ():
+        overrides.update(SCENE_OVERRIDES[trait])
     out = []
     for metric, t in DEFAULTS.items():
-        if metric in OVERRIDES.get(name, {}):
-            value, reason = OVERRIDES[name][metric]
+        if metric in overrides:
+            value, reason = overrides[metric]
             t = Threshold(metric, t.op, value, f"{reason} (override; default {format_number(t.value)})")
         out.append(t)
     if samples is not None:

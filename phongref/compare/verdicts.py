@@ -121,9 +121,13 @@ class Comparison(Judged):
 
 
 def compare_images(name: str, native: np.ndarray, other: np.ndarray, against: str,
-                   seconds: dict[str, float] | None = None) -> Comparison:
-    """Measure ``native`` against ``other`` (the reference) pixel by pixel and judge it."""
-    thresholds = thresholds_for(name)
+                   seconds: dict[str, float] | None = None, scene: Scene | None = None) -> Comparison:
+    """Measure ``native`` against ``other`` (the reference) pixel by pixel and judge it.
+
+    ``scene``, when given, brings the overrides of its traits
+    (:data:`~phongref.compare.thresholds.SCENE_OVERRIDES`).
+    """
+    thresholds = thresholds_for(name, scene=scene)
     hardfail = next(t.value for t in thresholds if t.metric == "max_abs")
     metrics, maps = compute_metrics(other, native, fail=IDIFF_FAIL, hardfail=hardfail)
     return Comparison(name, against, native, other, metrics, maps, evaluate(metrics, thresholds),
@@ -172,7 +176,7 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
 
 
 def compare_samples(name: str, native: SampleImage, other: SampleImage, against: str = "mitsuba",
-                    seconds: dict[str, float] | None = None) -> Comparison:
+                    seconds: dict[str, float] | None = None, scene: Scene | None = None) -> Comparison:
     """The label-aware comparison of two renders kept sample by sample.
 
     Interior samples are judged by the pixel thresholds (on the native
@@ -180,10 +184,11 @@ def compare_samples(name: str, native: SampleImage, other: SampleImage, against:
     edge samples by ``edge_max_rel``; samples whose labels differ (edge
     flips) must lie on a label boundary of the native render and be rare
     (:func:`~phongref.compare.thresholds.edge_flip_threshold`). See
-    :func:`edge_flips`.
+    :func:`edge_flips`. ``scene``, when given, brings the overrides of its
+    traits (:data:`~phongref.compare.thresholds.SCENE_OVERRIDES`).
     """
     flips, corrected = edge_flips(native, other)
-    thresholds = thresholds_for(name, samples=flips.samples)
+    thresholds = thresholds_for(name, samples=flips.samples, scene=scene)
     hardfail = next(t.value for t in thresholds if t.metric == "max_abs")
     reference_image = other.image
     metrics, _ = compute_metrics(reference_image, box_filter(corrected, native.k), fail=IDIFF_FAIL,
@@ -229,7 +234,7 @@ def compare_setup(name: str, against: str = "reference", scene: Scene | None = N
                                 f"{other.shape[1]}x{other.shape[0]}, the render {native.shape[1]}x"
                                 f"{native.shape[0]}; compare other sizes with --against mitsuba")
         return compare_images(name, native, other, against,
-                              {"native": t1 - t0, against: time.perf_counter() - t1})
+                              {"native": t1 - t0, against: time.perf_counter() - t1}, scene)
     from phongref.mitsuba.render import render_mitsuba_samples
     from phongref.native import render_samples
 
@@ -239,4 +244,4 @@ def compare_setup(name: str, against: str = "reference", scene: Scene | None = N
     other_samples = render_mitsuba_samples(scene, variant=variant)
     t2 = time.perf_counter()
     return compare_samples(name, native_samples, other_samples, against,
-                           {"native": t1 - t0, against: t2 - t1})
+                           {"native": t1 - t0, against: t2 - t1}, scene)

@@ -65,6 +65,9 @@ class MeshData:
 
     Mitsuba's own OBJ loader would re-index the vertices (one per distinct
     v/vt/vn), so the mesh goes in as the very arrays the native renderer uses.
+    A flat or Gouraud mesh also carries its ``emitter``: an ``area`` emitter
+    whose radiance is the mesh attribute the ``classic`` integrator fills
+    before it renders (see :data:`BAKED_ATTRIBUTE`).
     """
 
     vertices: np.ndarray
@@ -72,7 +75,11 @@ class MeshData:
     normals: np.ndarray
     uvs: np.ndarray | None
     bsdf: dict
+    emitter: dict | None = None
 
+
+#: The mesh attribute that holds a flat mesh's per-face radiance and a Gouraud mesh's per-vertex one.
+BAKED_ATTRIBUTE = {"flat": "face_color", "gouraud": "vertex_color"}
 
 @dataclass(frozen=True)
 class Ref:
@@ -134,6 +141,11 @@ def _integrator(scene: Scene) -> dict[str, Any]:
             c1, c2, c3, clamp = light.attenuation.polynomial()
             integ[f"fatt_{light_id(i)}"] = Vector((c1, c2, c3))
             integ[f"fatt_clamp_{light_id(i)}"] = clamp
+    for mode in BAKED_ATTRIBUTE:
+        ids = [f"object_{i}" for i, o in enumerate(scene.objects)
+               if isinstance(o, MeshObject) and o.shading == mode]
+        if ids:
+            integ[f"{mode}_meshes"] = ",".join(ids)
     cue = scene.depth_cue
     if cue is not None:
         integ.update({"depth_cue": True, "dc_colour": Rgb(_t(cue.colour)), "dc_near": cue.near,
@@ -193,8 +205,11 @@ def translate(scene: Scene) -> dict[str, Any]:
             tree[f"object_{i}"] = {"type": "rectangle", "to_world": Steps(obj.steps),
                                    "bsdf": bsdf}
         elif isinstance(obj, MeshObject):
+            attribute = BAKED_ATTRIBUTE.get(obj.shading)
+            emitter = None if attribute is None else {
+                "type": "area", "radiance": {"type": "mesh_attribute", "name": attribute}}
             tree[f"object_{i}"] = MeshData(obj.vertices, obj.faces, obj.normals, obj.uvs,
-                                           dict(tree[material_id(obj.material)]))
+                                           dict(tree[material_id(obj.material)]), emitter)
     return tree
 
 
@@ -238,16 +253,19 @@ def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
     out = {k: convert(v) for k, v in tree.items() if not isinstance(v, MeshData)}
     for key, value in tree.items():
         if isinstance(value, MeshData):
-            out[key] = _mesh(key, value, mi.load_dict(convert(value.bsdf)))
+            emitter = None if value.emitter is None else mi.load_dict(convert(value.emitter))
+            out[key] = _mesh(key, value, mi.load_dict(convert(value.bsdf)), emitter)
     return out
 
 
-def _mesh(name: str, data: MeshData, bsdf):
+def _mesh(name: str, data: MeshData, bsdf, emitter=None):
     """``mi.Mesh`` from arrays (Mitsuba 3.9.1's API), its shape id ``name``."""
     import mitsuba as mi
 
     props = mi.Properties()
     props["bsdf"] = bsdf
+    if emitter is not None:
+        props["emitter"] = emitter
     mesh = mi.Mesh(name, data.vertices.shape[0], data.faces.shape[0], props=props,
                    has_vertex_normals=True, has_vertex_texcoords=data.uvs is not None)
     params = mi.traverse(mesh)
@@ -262,4 +280,9 @@ def _mesh(name: str, data: MeshData, bsdf):
     if data.uvs is not None:
         array("vertex_texcoords", data.uvs.astype(np.float32))
     params.update()
+    if data.emitter is not None:  # the classic integrator fills it before each render
+        name = data.emitter["radiance"]["name"]
+        count = data.faces.shape[0] if name.startswith("face_") else data.vertices.shape[0]
+        zeros = np.zeros(3 * count, dtype=np.float32)
+        mesh.add_attribute(name, 3, mi.Float(zeros) if hasattr(mi.Float, "__len__") else zeros.tolist())
     return mesh

@@ -25,10 +25,10 @@ __all__ = ["to_xml", "write_xml"]
 # plugin is an error (below), never a guessed tag.
 #: Tag of a plugin by the key that holds it inside its parent.
 _TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
-               "sampler": "sampler", "rfilter": "rfilter"}
+               "sampler": "sampler", "rfilter": "rfilter", "emitter": "emitter"}
 #: Tag of a top-level plugin by its type.
 _TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "sphere": "shape", "rectangle": "shape",
-                "ply": "shape", "classic_phong": "bsdf"}
+                "ply": "shape", "classic_phong": "bsdf", "mesh_attribute": "texture"}
 
 
 def _num(x: float) -> str:
@@ -89,6 +89,8 @@ def _plugin(parent: ET.Element, key: str, plugin: dict[str, Any], top_level: boo
     el = ET.SubElement(parent, tag, type=kind)
     if top_level and key not in _TAG_BY_KEY:
         el.set("id", key)
+    elif not top_level and key != tag:  # a plugin held by a named property (a texture's "radiance")
+        el.set("name", key)
     for name, value in plugin.items():
         if name != "type":
             _property(el, name, value)
@@ -113,6 +115,8 @@ def to_xml(tree: dict[str, Any], comment: str | None = None,
                                     "mesh as a PLY file beside the XML")
             plugin = {"type": "ply", "filename": mesh_files[key], "face_normals": False,
                       "bsdf": value.bsdf}
+            if value.emitter is not None:
+                plugin["emitter"] = value.emitter
             _plugin(root, key, plugin, top_level=True)
             continue
         _plugin(root, key, value, top_level=True)

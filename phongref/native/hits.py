@@ -7,7 +7,7 @@ the shading and the film stay unchanged.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -79,6 +79,15 @@ class Hits:
         ns, v = self.ns, self.v
         facing = ns[:, 0] * v[:, 0] + ns[:, 1] * v[:, 1] + ns[:, 2] * v[:, 2]
         return ns * np.where(facing < 0, np.float32(-1), np.float32(1))[:, None]
+
+    def take(self, rows: np.ndarray) -> Hits:
+        """The entries ``rows`` of the record, as a record (the layout of each array kept)."""
+        def pick(a):
+            if a is None:
+                return None
+            return np.take(a.T, rows, axis=1).T if a.ndim == 2 else np.take(a, rows)
+
+        return Hits(**{f.name: pick(getattr(self, f.name)) for f in fields(self)})
 
     @property
     def side(self) -> np.ndarray:

@@ -19,7 +19,7 @@ from phongref import memory
 from phongref.native.camera import primary_rays
 from phongref.native.film import LABEL_LIGHTS, NO_OBJECT, SampleImage
 from phongref.native.materials import ShadingTables
-from phongref.native.shading import shade
+from phongref.native.shading import bake_meshes, shade_hits
 from phongref.native.shapes import Geometry
 from phongref.scene import Scene
 
@@ -31,8 +31,8 @@ BAND_SAMPLES = 65536
 f32 = np.float32
 
 
-def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice,
-                labels: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
+                rows: slice, cols: slice, labels: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
     """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, and their labels.
 
     Labels (``(N, 2 + L)`` int32, see :class:`~phongref.native.film.SampleImage`)
@@ -44,12 +44,13 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: s
     count = d.shape[0]
     seen = np.zeros((idx.size, len(scene.lights)), dtype=bool) if labels else None
     if idx.size == count:  # every sample hit something
-        radiance = np.ascontiguousarray(shade(hits, scene, tables, geometry, seen).T)  # (3, N) memory
+        # (3, N) memory
+        radiance = np.ascontiguousarray(shade_hits(hits, scene, tables, geometry, baked, seen).T)
     else:
         radiance = np.empty((3, count), dtype=f32)
         radiance[:] = tables.background[:, None]
         if idx.size:
-            radiance[:, idx] = shade(hits, scene, tables, geometry, seen).T
+            radiance[:, idx] = shade_hits(hits, scene, tables, geometry, baked, seen).T
     if not labels:
         return radiance, None
     lab = np.zeros((count, LABEL_LIGHTS + len(scene.lights)), dtype=np.int32)
@@ -60,10 +61,10 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: s
     return radiance, lab
 
 
-def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, rows: slice, cols: slice
-                 ) -> np.ndarray:
+def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
+                 rows: slice, cols: slice) -> np.ndarray:
     k = scene.render.strata
-    radiance, _ = _trace_tile(scene, geometry, tables, rows, cols)
+    radiance, _ = _trace_tile(scene, geometry, tables, baked, rows, cols)
     # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
     band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
     return band.reshape(3, rows.stop - rows.start, cols.stop - cols.start).transpose(1, 2, 0)
@@ -96,11 +97,12 @@ def render_samples(scene: Scene) -> SampleImage:
     k = r.strata
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
+    baked = bake_meshes(scene, tables, geometry)
     n_labels = LABEL_LIGHTS + len(scene.lights)
     samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
     labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
     for rows, cols in _tiles(r.width, r.height, r.spp):
-        radiance, lab = _trace_tile(scene, geometry, tables, rows, cols, labels=True)
+        radiance, lab = _trace_tile(scene, geometry, tables, baked, rows, cols, labels=True)
         nr, nc = rows.stop - rows.start, cols.stop - cols.start
         # Camera order (b, a, row, col) → sample grid (row·k + b, col·k + a).
         grid = (slice(rows.start * k, rows.stop * k), slice(cols.start * k, cols.stop * k))
@@ -133,6 +135,7 @@ def render(scene: Scene, *, threads: int | None = None,
                           f"a native render of {r.width}×{r.height} at {r.spp} spp")
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
+    baked = bake_meshes(scene, tables, geometry)
     tiles = _tiles(r.width, r.height, r.spp)
     image = np.empty((r.height, r.width, 3), dtype=f32)
     threads = threads or min(os.cpu_count() or 1, 8)
@@ -140,7 +143,7 @@ def render(scene: Scene, *, threads: int | None = None,
 
     def work(tile: tuple[slice, slice]) -> tuple[slice, slice]:
         rows, cols = tile
-        image[rows, cols] = _render_tile(scene, geometry, tables, rows, cols)
+        image[rows, cols] = _render_tile(scene, geometry, tables, baked, rows, cols)
         return tile
 
     def finished(tile: tuple[slice, slice]) -> None:

@@ -1,4 +1,11 @@
-"""The local model on a buffer of hits (Foley et al. eq. 16.15 plus emission)."""
+"""The local model on a buffer of hits (Foley et al. eq. 16.15 plus emission), in three shading modes.
+
+Phong shading (and every analytic shape) evaluates the model at each
+sample. Flat and Gouraud shading evaluate it at fixed points of a mesh first
+(:func:`bake_meshes`: each triangle's centroid with its face normal, each
+vertex with its vertex normal) and a sample then takes its triangle's value
+or the barycentric blend of its corners' (:func:`shade_hits`).
+"""
 
 from __future__ import annotations
 
@@ -11,9 +18,9 @@ from phongref.native.lights import fatt as light_fatt
 from phongref.native.lights import shadow_origins, shadowed
 from phongref.native.materials import ShadingTables, gather
 from phongref.native.shapes import Geometry
-from phongref.scene import DirectionalLight, Scene
+from phongref.scene import DirectionalLight, MeshObject, Scene
 
-__all__ = ["shade"]
+__all__ = ["shade", "shade_hits", "bake_meshes", "evaluation_points"]
 
 f32 = np.float32
 
@@ -95,3 +102,85 @@ def _lobe_cosine(N_dot_L: np.ndarray, N_dot_V: np.ndarray, L_dot_V: np.ndarray, 
     return lobe.astype(f32)
 
 
+
+
+def evaluation_points(geometry: Geometry, i: int, eye: np.ndarray) -> Hits:
+    """Where flat or Gouraud shading of mesh object ``i`` evaluates the model, as a hit record.
+
+    Flat: each triangle's centroid (:func:`~phongref.models.flat_point`) with
+    its face normal. Gouraud: each vertex with its vertex normal. V points
+    from the point to ``eye``; the normal used is ``ng = ns`` (shadow rays
+    leave along it) and, as everywhere, it is turned to face the viewer when
+    the model is evaluated (:attr:`Hits.n`). ``prim`` is the triangle (flat)
+    or -1 (Gouraud).
+    """
+    mesh = geometry.mesh(i)
+    if mesh.shading == "flat":
+        p = models.flat_point(mesh.vertices[mesh.faces])
+        n = mesh.face_normals
+        prim = np.arange(len(mesh.faces), dtype=np.int32)
+    else:
+        p, n = mesh.vertices, mesh.normals
+        prim = np.full(len(p), -1, dtype=np.int32)
+    p = np.ascontiguousarray(p.T).T  # the (3, N) memory of the hit record
+    n = np.ascontiguousarray(np.asarray(n, f32).T).T
+    to_eye = np.asarray(eye, f32) - p
+    v = to_eye / np.sqrt(dot(to_eye, to_eye))[:, None]
+    count = p.shape[0]
+    return Hits(t=np.zeros(count, f32), p=p, ng=n, ns=n, front=dot(n, v) >= 0, v=v,
+                material=np.full(count, geometry.material[i], np.int32), obj=np.full(count, i, np.int32),
+                prim=prim)
+
+
+def bake_meshes(scene: Scene, tables: ShadingTables, geometry: Geometry) -> dict[int, np.ndarray]:
+    """The radiance of the model at the evaluation points of every flat and Gouraud mesh.
+
+    Returns, per mesh object index, ``(F, 3)`` (flat: one value per
+    triangle) or ``(V, 3)`` (Gouraud: one per vertex) float32: the whole
+    local model of :func:`shade` there, shadows and depth cueing included, so
+    each light's visibility is decided at the evaluation point, as a
+    per-vertex shader decides it.
+    """
+    baked = {}
+    eye = np.asarray(scene.camera.origin, f32)
+    for i, obj in enumerate(scene.objects):
+        if isinstance(obj, MeshObject) and obj.shading in ("flat", "gouraud"):
+            points = evaluation_points(geometry, i, eye)
+            baked[i] = np.ascontiguousarray(shade(points, scene, tables, geometry), dtype=f32)
+    return baked
+
+
+def shade_hits(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry,
+               baked: dict[int, np.ndarray], seen: np.ndarray | None = None) -> np.ndarray:
+    """Radiance of each hit in its object's shading mode.
+
+    Hits on a flat mesh take their triangle's value, hits on a Gouraud mesh
+    the barycentric blend of their triangle's vertex values
+    (:func:`~phongref.models.barycentric_interpolation`), both from
+    :func:`bake_meshes`; every other hit runs the model itself (:func:`shade`).
+    ``seen`` (see :func:`shade`) stays False for baked hits: their lights'
+    visibility was decided at the evaluation points, not at the sample.
+    """
+    own = np.isin(hits.obj, list(baked)) if baked else None
+    if own is None or not own.any():
+        return shade(hits, scene, tables, geometry, seen)
+    out = np.empty((3, hits.t.size), dtype=f32).T
+    rest = np.flatnonzero(~own)
+    if rest.size:
+        sub_seen = None if seen is None else np.zeros((rest.size, seen.shape[1]), dtype=bool)
+        out[rest] = shade(hits.take(rest), scene, tables, geometry, sub_seen)
+        if seen is not None:
+            seen[rest] = sub_seen
+    for i, values in baked.items():
+        rows = np.flatnonzero(hits.obj == i)
+        if not rows.size:
+            continue
+        mesh = geometry.mesh(i)
+        prim = hits.prim[rows]
+        if mesh.shading == "flat":
+            out[rows] = values[prim]
+        else:
+            out[rows] = models.barycentric_interpolation(values[mesh.faces[prim]], hits.bary[rows])
+        if seen is not None:
+            seen[rows] = False
+    return out

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from phongref import models
 from phongref.models import dot
 from phongref.native.hits import Hits
 from phongref.scene import MeshObject, Object, Rectangle, Scene, Sphere
@@ -90,6 +91,8 @@ class _MeshPrep:
     face_normals: np.ndarray  # (F, 3) unit, from the winding (the geometric normal)
     normals: np.ndarray  # (V, 3) unit vertex normals
     faces: np.ndarray
+    vertices: np.ndarray  # (V, 3) float32
+    shading: str  # "flat" | "gouraud" | "phong"
 
     @classmethod
     def of(cls, mesh: MeshObject) -> _MeshPrep:
@@ -99,14 +102,34 @@ class _MeshPrep:
         f = mesh.faces
         cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
         face_normals = (cross / np.linalg.norm(cross, axis=1, keepdims=True)).astype(f32)
-        return cls(build_bvh(mesh.vertices, mesh.faces), face_normals, mesh.normals, f)
+        return cls(build_bvh(mesh.vertices, mesh.faces), face_normals, mesh.normals, f,
+                   np.asarray(mesh.vertices, f32), mesh.shading)
+
+    def refine_barycentrics(self, o: np.ndarray, d: np.ndarray, prim: np.ndarray) -> np.ndarray:
+        """Barycentrics ``(b1, b2)`` of the rays ``o + t·d`` in their triangles ``prim``, in float64.
+
+        The BVH's float32 watertight test decides *which* triangle a ray hits;
+        its barycentrics lose up to ~6e-5 where a triangle projects small
+        (the edge functions cancel). Gouraud's and Phong's interpolation need
+        them to the last float, so they are formed again here in float64
+        (Möller–Trumbore on the same float32 ray and vertices) and rounded once.
+        """
+        f = self.faces[prim]
+        a = self.vertices[f[:, 0]].astype(np.float64)
+        e1 = self.vertices[f[:, 1]] - a
+        e2 = self.vertices[f[:, 2]] - a
+        d = d.astype(np.float64)
+        tv = o.astype(np.float64) - a
+        pv = np.cross(d, e2)
+        qv = np.cross(tv, e1)
+        inv = 1.0 / np.einsum("ij,ij->i", e1, pv)
+        b1 = np.einsum("ij,ij->i", tv, pv) * inv
+        b2 = np.einsum("ij,ij->i", d, qv) * inv
+        return np.stack([b1, b2], axis=1).astype(f32)
 
     def shading_normals(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Phong's interpolated normal ``normalize(Σ b_i·n_i)`` (as Mitsuba forms it), ``(n, 3)``."""
-        corners = self.normals[self.faces[prim]]  # (n, 3, 3)
-        b1, b2 = bary[:, 0:1], bary[:, 1:2]
-        ns = (1 - b1 - b2) * corners[:, 0] + b1 * corners[:, 1] + b2 * corners[:, 2]
-        return ns / np.sqrt(dot(ns, ns))[:, None]
+        return models.phong_normal(self.normals[self.faces[prim]], bary)
 
 
 class Geometry:
@@ -129,6 +152,10 @@ class Geometry:
                 self._prep.append(_MeshPrep.of(obj))
             else:  # pragma: no cover - the parser rejects other types
                 raise TypeError(f"unsupported object {obj!r}")
+
+    def mesh(self, i: int) -> _MeshPrep:
+        """Object ``i``, a mesh, as prepared for ray casting."""
+        return self._prep[i]
 
     def _intersect(self, i: int, o: np.ndarray, d: np.ndarray, t_max: np.ndarray | float = np.inf,
                    any_hit: bool = False):
@@ -196,9 +223,15 @@ class Geometry:
             elif isinstance(obj, MeshObject):
                 if sel.any():
                     rows = np.flatnonzero(sel)
-                    tri, b1, b2 = (a[idx[rows]] for a in local[i])
-                    prim[rows], bary[rows, 0], bary[rows, 1] = tri, b1, b2
+                    tri = local[i][0][idx[rows]]
+                    prim[rows] = tri
                     n[rows] = self._prep[i].face_normals[tri]
+                    if obj.shading != "flat":
+                        bary[rows] = self._prep[i].refine_barycentrics(
+                            vec_take(o, rows) if o.ndim == 2 else np.broadcast_to(o, (rows.size, 3)),
+                            vec_take(d, rows), tri)
+                    else:
+                        bary[rows, 0], bary[rows, 1] = local[i][1][idx[rows]], local[i][2][idx[rows]]
             else:
                 n += vec_outer(sel, self._prep[i][1])
             if uv is not None and sel.any():

@@ -1,4 +1,5 @@
-"""The lecture's sphere figures (Foley et al. Figs. 16.5, 16.10): Kd, Ka and specular sweeps.
+"""The lecture's sphere figures (Foley et al. Figs. 16.5, 16.10): Kd, Ka and specular sweeps,
+and the shading modes of a tessellated sphere (flat, Gouraud, Phong; :mod:`.shading_modes`).
 
 Each sphere is one scene rendered by both renderers and compared. The
 lecture gives the coefficients but not the light, the viewer or the display
@@ -24,7 +25,7 @@ from phongref.scene import Scene, parse_scene  # noqa: E402
 __all__ = ["FIGURES", "SETUP_NOTE", "Sphere", "Figure", "figure_spheres", "render_figure",
            "composite_png", "write_figure_files", "gallery_count", "resolve_keys", "build_gallery"]
 
-FIGURES = ("kd", "ka", "specular")
+FIGURES = ("kd", "ka", "specular", "shading")
 
 LIGHT_DIRECTION = [1.0, -1.0, -1.0]
 CAMERA = {"origin": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 32.0}
@@ -39,6 +40,17 @@ TITLES = {
     "ka": "Ambient and diffuse: Ia = Ip = 1, kd = 0.4, ka = 0.0, 0.15, 0.30, 0.45, 0.60",
     "specular": ("Phong specular: Ia = Ip = 1, ka = 0.1, kd = 0.45; columns n = 3, 5, 10, 27, 200, "
                  "rows ks = 0.1, 0.25, 0.5 (ka + kd + ks may exceed 1: highlights saturate)"),
+    "shading": ("Shading modes of a uv sphere: rows 8×6, 16×12, 64×48 quads; columns flat, Gouraud, "
+                "Phong (Foley §16.2.3–16.2.5)"),
+}
+
+#: Figures whose setup differs from SETUP_NOTE's.
+NOTES = {
+    "shading": ("Each cell: the mesh_sphere setups' scene (a uv sphere of radius 1.2 at the origin, its "
+                "poles turned away from the viewer, seen from (0, 0.5, 5) with a 40° field of view, above "
+                "the equator, whose edges would otherwise lie in the plane of the middle row of samples; "
+                "one white point light at (-3, 3, 5), fatt = 1; ka = 0.2, kd = 0.6, ks = 0.4, n = 20, "
+                "Od = (0.8, 0.2, 0.1), Ia = 0.3) at the figure's size, in each shading mode."),
 }
 
 
@@ -61,6 +73,7 @@ class Figure:
     title: str
     spheres: list[Sphere]
     comparisons: list[Comparison]
+    study: list | None = None  # the shading figure's error study (shading_modes.StudyPoint)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -99,6 +112,14 @@ def figure_spheres(key: str, size: int = 128, spp: int = 4) -> list[Sphere]:
                               {"ka": 0.1, "kd": 0.45, "ks": ks, "n": n}, size, spp))
                 for r, ks in enumerate((0.1, 0.25, 0.5))
                 for c, n in enumerate((3.0, 5.0, 10.0, 27.0, 200.0))]
+    if key == "shading":
+        from phongref.report.shading_modes import GRID, MODES, sphere_scene
+
+        # Named as the setups they resize (their thresholds apply).
+        return [Sphere(f"mesh_sphere_{seg}x{rings}" + ("" if mode == "phong" else f"_{mode}"),
+                       f"{seg}×{rings} {mode}", r, c,
+                       sphere_scene(rings, seg, mode, (size, max(1, 3 * size // 4)), spp))
+                for r, (rings, seg) in enumerate(GRID) for c, mode in enumerate(MODES)]
     raise PhongrefError(f"unknown gallery {key!r}; choose one of {', '.join(FIGURES)} or all")
 
 
@@ -111,7 +132,12 @@ def render_figure(key: str, size: int = 128, spp: int = 4, variant: str | None =
         comparisons.append(compare_setup(s.name, "mitsuba", s.scene, variant))
         if advance:
             advance(s.name)
-    return Figure(key, TITLES[key], spheres, comparisons)
+    study = None
+    if key == "shading":
+        from phongref.report.shading_modes import error_study
+
+        study = error_study((size, max(1, 3 * size // 4)), spp)
+    return Figure(key, TITLES[key], spheres, comparisons, study)
 
 
 def composite_png(path: Path, figure: Figure, which: str, encoding: str) -> None:
@@ -152,9 +178,18 @@ def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
     grid = [[None] * cols for _ in range(rows)]
     for cell in cells:
         grid[cell["row"]][cell["col"]] = cell
-    return {"key": figure.key, "title": figure.title, "passed": figure.passed, "grid": grid,
+    data = {"key": figure.key, "title": figure.title, "note": NOTES.get(figure.key), "study": None,
+            "passed": figure.passed,
+            "grid": grid,
             "cells": cells, "native": f"{figure.key}-native.png",
             "mitsuba": f"{figure.key}-mitsuba.png"}
+    if figure.study is not None:
+        from phongref.report.shading_modes import MODES, error_plot_png, fitted_slope
+
+        error_plot_png(out / f"{figure.key}-error.png", figure.study)
+        data["study"] = {"plot": f"{figure.key}-error.png", "modes": MODES, "points": figure.study,
+                         "slopes": {m: fitted_slope(figure.study, m) for m in MODES}}
+    return data
 
 
 def gallery_count(keys: list[str]) -> int:

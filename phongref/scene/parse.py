@@ -384,18 +384,11 @@ def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
     return obj
 
 
-#: Shading modes the renderers implement so far (the rest are refused, naming the key).
-IMPLEMENTED_SHADING = ("phong",)
-
-
 def _parse_mesh(t: _Table, material: str) -> MeshObject:
     """A ``type = "mesh"`` object: ``file`` or ``generate``, ``shading``, ``transform``."""
     from phongref.scene import meshes
 
     shading = t.string("shading", "phong", choices=SHADING_MODES)
-    if shading not in IMPLEMENTED_SHADING:
-        raise t.error("shading", f"{shading!r} shading is not implemented yet; "
-                      f"implemented: {', '.join(IMPLEMENTED_SHADING)}")
     has_file, has_gen = t.has("file"), t.has("generate")
     if has_file == has_gen:
         raise t.error(None, "a mesh needs exactly one of file (an OBJ or PLY file) or generate")

@@ -14,7 +14,10 @@ _ORDER = (
     "emissive", "ambient", "diffuse", "diffuse_ambient",
     "attenuation_none", "attenuation_inverse_square", "attenuation_foley",
     "depth_cue", "phong", "phong_coloured", "blinn", "multiple_lights", "shadows",
-    "mesh_sphere_8x6", "mesh_sphere_16x12", "mesh_sphere_64x48", "teapot", "mesh_shadows",
+    "mesh_sphere_8x6_flat", "mesh_sphere_8x6_gouraud", "mesh_sphere_8x6",
+    "mesh_sphere_16x12_flat", "mesh_sphere_16x12_gouraud", "mesh_sphere_16x12",
+    "mesh_sphere_64x48_flat", "mesh_sphere_64x48_gouraud", "mesh_sphere_64x48",
+    "teapot_flat", "teapot_gouraud", "teapot", "mesh_shadows",
 )
 
 

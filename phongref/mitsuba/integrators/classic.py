@@ -17,6 +17,7 @@ def define() -> type:
     """The integrator class for the current variant."""
     import drjit as dr
     import mitsuba as mi
+    import numpy as np
 
     class ClassicIntegrator(mi.SamplingIntegrator):
         """Foley's local model summed exactly over every emitter (eq. 16.15 plus emission).
@@ -42,6 +43,17 @@ def define() -> type:
           elsewhere), and ``sees_<j>`` for each light, 1 where
           light ``light_<j>`` reaches the sample (N·L > 0 and, with shadows,
           the shadow ray is not blocked), else 0.
+        - ``flat_meshes``, ``gouraud_meshes`` (comma-separated shape ids): meshes
+          shaded flat or Gouraud. Before each render the integrator evaluates
+          the model above (with Mitsuba's BSDF, emitters and shadow rays) at
+          each triangle's centroid with its face normal (flat) or each vertex
+          with its vertex normal (Gouraud), V towards ``eye``, and stores the
+          radiance in the mesh attribute ``face_color`` / ``vertex_color``. The
+          mesh's ``area`` emitter reads it with ``mesh_attribute``; a camera
+          ray that hits such a mesh returns that radiance (constant per
+          triangle, or interpolated by Mitsuba's barycentrics) and nothing
+          else. These emitters are never sampled as lights: only delta
+          emitters (point, directional) are.
         """
 
         def __init__(self, props: mi.Properties) -> None:
@@ -64,6 +76,14 @@ def define() -> type:
                     self.fatt[emitter] = (c1, c2, c3, bool(props.get(f"fatt_clamp_{emitter}", False)))
             self.label_lights = int(props.get("label_lights", -1))
             self.label_meshes = set(filter(None, str(props.get("label_meshes", "")).split(",")))
+            self.baked = {mode: set(filter(None, str(props.get(f"{mode}_meshes", "")).split(",")))
+                          for mode in ("flat", "gouraud")}
+
+        def _lights(self, scene):
+            # Only delta emitters are lights: the area emitters of flat and Gouraud meshes only
+            # show their stored radiance to camera rays (sampling them segfaults in scalar).
+            return [e for e in scene.emitters()
+                    if not mi.has_flag(e.flags(), mi.EmitterFlags.Surface)]
 
         def _light(self, scene, emitter, si, bsdf, ctx, active):
             ds, spec = emitter.sample_direction(si, mi.Point2f(0.5), active)
@@ -107,18 +127,13 @@ def define() -> type:
             return [obj, prim] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
                                   for j in range(self.label_lights)]
 
-        def sample(self, scene, sampler, ray, medium=None, active=True):
-            si = scene.ray_intersect(ray, active)
-            valid = si.is_valid()
-            if not dr.is_jit_v(mi.Float) and not valid:
-                # scalar variants: si.bsdf() on a miss would crash.
-                return mi.Spectrum(self.background), True, self._labels(scene, si, False, {})
-            bsdf = si.bsdf(ray)
+        def _radiance(self, scene, si, bsdf, valid):
+            """The local model at ``si`` (emission, ambient, lights, depth cueing) and the light labels."""
             ctx = mi.BSDFContext()
             L = bsdf.eval_attribute_3("ki", si, valid)
             L += self.Ia * bsdf.eval_attribute_1("ka", si, valid) * bsdf.eval_attribute_3("Od", si, valid)
             seen = {}
-            for emitter in scene.emitters():
+            for emitter in self._lights(scene):
                 contrib, sees = self._light(scene, emitter, si, bsdf, ctx, valid)
                 L += contrib
                 if self.label_lights >= 0:  # the labels' light index is read off the id light_<j>
@@ -128,8 +143,92 @@ def define() -> type:
                 w = dr.clip((dist - self.dc_near) / (self.dc_far - self.dc_near), 0.0, 1.0)
                 so = self.dc_s_near + w * (self.dc_s_far - self.dc_s_near)
                 L = so * L + (1.0 - so) * self.dc_colour
+            return L, seen
+
+        def _stored(self, scene, si, valid):
+            """Where a camera ray hits a flat or Gouraud mesh: the radiance its area emitter reads."""
+            if dr.is_jit_v(mi.Float):
+                own = valid & si.shape.is_emitter()
+            else:
+                own = bool(valid) and si.shape.is_emitter()
+                if not own:
+                    return False, mi.Color3f(0.0)
+            # The area emitter is one-sided (zero where cos θ_i ≤ 0); phongref's surfaces are
+            # two-sided and the stored radiance holds for either side: evaluate it as seen from the front.
+            front = mi.SurfaceInteraction3f(si)
+            front.wi = mi.Vector3f(si.wi.x, si.wi.y, dr.abs(si.wi.z))
+            return own, si.emitter(scene).eval(front, own)
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(ray, active)
+            valid = si.is_valid()
+            if not dr.is_jit_v(mi.Float) and not valid:
+                # scalar variants: si.bsdf() on a miss would crash.
+                return mi.Spectrum(self.background), True, self._labels(scene, si, False, {})
+            L, seen = self._radiance(scene, si, si.bsdf(ray), valid)
+            if self.baked["flat"] or self.baked["gouraud"]:
+                own, stored = self._stored(scene, si, valid)
+                L = dr.select(own, stored, L)
+                # Their lights' visibility was decided at the evaluation points, not here.
+                seen = {j: dr.select(own, False, s) for j, s in seen.items()}
             L = dr.select(valid, L, self.background)
             return mi.Spectrum(L), True, self._labels(scene, si, valid, seen)
+
+        def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
+            # The base class's render re-enters this override once (the binding dispatches
+            # virtually): bake on the outer call only.
+            outer = not getattr(self, "_rendering", False)
+            if outer:
+                self.bake(scene)
+            self._rendering = True
+            try:
+                return mi.SamplingIntegrator.render(self, scene, sensor, seed, spp, develop, evaluate)
+            finally:
+                self._rendering = not outer
+
+        def bake(self, scene) -> None:
+            """Store the model's radiance at the evaluation points of every flat and Gouraud mesh."""
+            for shape in scene.shapes():
+                for mode, attribute in (("flat", "face_color"), ("gouraud", "vertex_color")):
+                    if shape.id() in self.baked[mode]:
+                        values = self._evaluate_points(scene, shape, mode)
+                        if shape.has_attribute(attribute):
+                            params = mi.traverse(shape)
+                            params[attribute] = type(params[attribute])(values)
+                            params.update()
+                        else:  # a mesh loaded from a PLY file without it
+                            shape.add_attribute(attribute, 3, mi.Float(values) if dr.is_jit_v(mi.Float)
+                                                else values.tolist())
+
+        def _evaluate_points(self, scene, mesh, mode):
+            """The model at a mesh's centroids (flat) or vertices (Gouraud): interleaved RGB, float32."""
+            count = mesh.face_count() if mode == "flat" else mesh.vertex_count()
+            if dr.is_jit_v(mi.Float):
+                L = self._radiance_at(scene, mesh, mode, dr.arange(mi.UInt32, count))
+                return np.array(dr.ravel(L), dtype=np.float32)
+            # scalar variants: one point at a time
+            return np.array([list(self._radiance_at(scene, mesh, mode, index)) for index in range(count)],
+                            dtype=np.float32).ravel()
+
+        def _radiance_at(self, scene, mesh, mode, index):
+            if dr.is_jit_v(mi.Float):
+                si = dr.zeros(mi.SurfaceInteraction3f, dr.width(index))
+            else:
+                si = dr.zeros(mi.SurfaceInteraction3f)
+            if mode == "flat":
+                face = mesh.face_indices(index)
+                p = (mesh.vertex_position(face[0]) + mesh.vertex_position(face[1])
+                     + mesh.vertex_position(face[2])) / 3.0
+                n = mesh.face_normal(index)
+                si.prim_index = index
+            else:
+                p = mesh.vertex_position(index)
+                n = dr.normalize(mesh.vertex_normal(index))
+            si.p, si.n, si.t = p, n, 0.0
+            si.sh_frame = mi.Frame3f(n)
+            si.wi = si.to_local(dr.normalize(self.eye - p))
+            L, _ = self._radiance(scene, si, mesh.bsdf(), True)
+            return L
 
         def aov_names(self):
             if self.label_lights < 0:

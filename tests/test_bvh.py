@@ -757,3 +757,30 @@ def test_concurrent_calls_from_threads_agree():
     for th in threads:
         th.join()
     assert all(np.array_equal(r, expected) for r in results)
+
+
+def test_float64_barycentrics_are_exact_where_the_float32_ones_are_not():
+    # Small triangles seen from afar: the float32 edge functions cancel; the float64 ones do not.
+    rng = np.random.default_rng(3)
+    centre = rng.uniform(-1, 1, (4000, 3))
+    v = np.concatenate([centre, centre + rng.normal(0, 1e-2, (4000, 3)),
+                        centre + rng.normal(0, 1e-2, (4000, 3))]).astype(np.float32)
+    f = np.arange(12000, dtype=np.int32).reshape(3, 4000).T.copy()
+    bvh = build_bvh(v, f)
+    o = np.array([0.1, 0.2, 8.0], np.float32)
+    target = v[f[:, 0]] * 0.3 + v[f[:, 1]] * 0.3 + v[f[:, 2]] * 0.4
+    d = (target - o).astype(np.float32)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    t, prim, b1, b2 = bvh.intersect(o, d)
+    hit = prim >= 0
+    assert hit.mean() > 0.5
+    exact = np.empty((hit.sum(), 2))
+    for row, (k, dd) in enumerate(zip(prim[hit], d[hit].astype(float), strict=True)):
+        a, b, c = v[f[k]].astype(float)
+        e1, e2, tv = b - a, c - a, o.astype(float) - a
+        pv, qv = np.cross(dd, e2), np.cross(tv, e1)
+        inv = 1 / (e1 @ pv)
+        exact[row] = (tv @ pv) * inv, (dd @ qv) * inv
+    refined = bvh.barycentrics(o, d[hit], prim[hit])
+    assert np.abs(refined - exact).max() < 1e-7
+    assert np.abs(np.stack([b1[hit], b2[hit]], 1) - exact).max() > 1e-6  # what the refinement is for

@@ -99,7 +99,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["BVH", "build_bvh"]
+__all__ = ["BVH", "build_bvh", "exact_hits"]
 
 _F32 = np.float32
 _ZERO = np.float32(0.0)
@@ -771,6 +771,28 @@ def _trace_packet(nodes, refs, tri, ref, ox, oy, oz, ix, iy, iz, kz, qx, qy, qz,
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _barycentrics_kernel(vertices, faces, prim, o, d, out):
+    """Barycentrics (b1, b2) and t of each ray in its triangle ``prim``, Möller–Trumbore in float64."""
+    o_step = 1 if o.shape[0] > 1 else 0
+    for i in prange(d.shape[0]):
+        f = faces[prim[i]]
+        oi = i * o_step
+        ax = np.float64(vertices[f[0], 0])
+        ay = np.float64(vertices[f[0], 1])
+        az = np.float64(vertices[f[0], 2])
+        e1x, e1y, e1z = vertices[f[1], 0] - ax, vertices[f[1], 1] - ay, vertices[f[1], 2] - az
+        e2x, e2y, e2z = vertices[f[2], 0] - ax, vertices[f[2], 1] - ay, vertices[f[2], 2] - az
+        dx, dy, dz = np.float64(d[i, 0]), np.float64(d[i, 1]), np.float64(d[i, 2])
+        tx, ty, tz = o[oi, 0] - ax, o[oi, 1] - ay, o[oi, 2] - az
+        px, py, pz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
+        qx, qy, qz = ty * e1z - tz * e1y, tz * e1x - tx * e1z, tx * e1y - ty * e1x
+        inv = 1.0 / (e1x * px + e1y * py + e1z * pz)
+        out[i, 0] = (tx * px + ty * py + tz * pz) * inv
+        out[i, 1] = (dx * qx + dy * qy + dz * qz) * inv
+        out[i, 2] = (e2x * qx + e2y * qy + e2z * qz) * inv
+
+
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _trace_kernel(nodes, refs, root_box, root_ref, tri, prim, o, d, t_max, any_hit,
                   out_t, out_prim, out_b1, out_b2):
     """Nearest hit (any_hit False) or any hit (True) of every ray, by packets of _PACKET rays.
@@ -972,6 +994,25 @@ class BVH:
         self._trace(o, d, t_max, False, t, prim, b1, b2)
         return t, prim, b1, b2
 
+    def barycentrics(self, o, d, prim) -> np.ndarray:
+        """Barycentrics ``(b1, b2)`` of rays in given triangles, formed in float64, ``(N, 2)`` float32.
+
+        :meth:`intersect`'s float32 watertight test decides which triangle a
+        ray hits; its barycentrics lose up to ~6e-5 where a triangle projects
+        small (its edge functions cancel). Interpolated shading needs them to
+        the last float: this forms them again (Möller–Trumbore on the same
+        float32 ray and vertices, in float64) and rounds once.
+
+        Parameters
+        ----------
+        o, d
+            As for :meth:`intersect`, one row per ray (or one shared origin).
+        prim
+            (N,) face index each ray is known to hit.
+        """
+        return exact_hits(self.vertices, self.faces, prim, o, d)[:, :2].astype(np.float32)
+
+
     def occluded(self, o, d, t_max=np.inf) -> np.ndarray:
         """Whether anything lies on each ray within ``0 < t < t_max`` (shadow rays).
 
@@ -1156,3 +1197,19 @@ def _aligned_rows(rows: int, cols: int) -> np.ndarray:
     raw = np.zeros(rows * cols + 16, np.float32)
     skip = (-raw.ctypes.data % 64) // 4
     return raw[skip:skip + rows * cols].reshape(rows, cols)
+
+
+def exact_hits(vertices, faces, prim, o, d) -> np.ndarray:
+    """``(b1, b2, t)`` of rays ``o + t·d`` in triangles ``prim`` they are known to hit, float64 ``(N, 3)``.
+
+    Möller–Trumbore in float64 on the float32 rays and vertices (see
+    :meth:`BVH.barycentrics`); the scanline rasterizer's perspective mode
+    forms its hits the same way.
+    """
+    o, d, _ = _rays(o, d, np.inf)
+    out = np.empty((d.shape[0], 3), np.float64)
+    if d.shape[0]:
+        _barycentrics_kernel(np.ascontiguousarray(vertices, np.float32),
+                             np.ascontiguousarray(faces, np.int32), np.ascontiguousarray(prim, np.int32),
+                             o.astype(np.float64), d, out)
+    return out

@@ -105,28 +105,6 @@ class _MeshPrep:
         return cls(build_bvh(mesh.vertices, mesh.faces), face_normals, mesh.normals, f,
                    np.asarray(mesh.vertices, f32), mesh.shading)
 
-    def refine_barycentrics(self, o: np.ndarray, d: np.ndarray, prim: np.ndarray) -> np.ndarray:
-        """Barycentrics ``(b1, b2)`` of the rays ``o + t·d`` in their triangles ``prim``, in float64.
-
-        The BVH's float32 watertight test decides *which* triangle a ray hits;
-        its barycentrics lose up to ~6e-5 where a triangle projects small
-        (the edge functions cancel). Gouraud's and Phong's interpolation need
-        them to the last float, so they are formed again here in float64
-        (Möller–Trumbore on the same float32 ray and vertices) and rounded once.
-        """
-        f = self.faces[prim]
-        a = self.vertices[f[:, 0]].astype(np.float64)
-        e1 = self.vertices[f[:, 1]] - a
-        e2 = self.vertices[f[:, 2]] - a
-        d = d.astype(np.float64)
-        tv = o.astype(np.float64) - a
-        pv = np.cross(d, e2)
-        qv = np.cross(tv, e1)
-        inv = 1.0 / np.einsum("ij,ij->i", e1, pv)
-        b1 = np.einsum("ij,ij->i", tv, pv) * inv
-        b2 = np.einsum("ij,ij->i", d, qv) * inv
-        return np.stack([b1, b2], axis=1).astype(f32)
-
     def shading_normals(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Phong's interpolated normal ``normalize(Σ b_i·n_i)`` (as Mitsuba forms it), ``(n, 3)``."""
         return models.phong_normal(self.normals[self.faces[prim]], bary)
@@ -227,9 +205,9 @@ class Geometry:
                     prim[rows] = tri
                     n[rows] = self._prep[i].face_normals[tri]
                     if obj.shading != "flat":
-                        bary[rows] = self._prep[i].refine_barycentrics(
-                            vec_take(o, rows) if o.ndim == 2 else np.broadcast_to(o, (rows.size, 3)),
-                            vec_take(d, rows), tri)
+                        # Float64 barycentrics: interpolation needs them to the last float.
+                        bary[rows] = self._prep[i].bvh.barycentrics(
+                            vec_take(o, rows) if o.ndim == 2 else o, vec_take(d, rows), tri)
                     else:
                         bary[rows, 0], bary[rows, 1] = local[i][1][idx[rows]], local[i][2][idx[rows]]
             else:

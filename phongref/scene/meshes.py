@@ -141,6 +141,12 @@ class Mesh:
     - ``source``: the file path or the generator call that made it, for messages.
     - ``normals_from``: ``"file"``, ``"angle-weighted"``, ``"analytic"`` or
       ``"given"`` (built directly from arrays).
+    - ``polygons``: ``(F,)`` int32, the polygon each triangle belongs to, or
+      ``None`` when every triangle is its own polygon. A polygon's triangles
+      are consecutive and form a fan ``(c0, c1, c2), (c0, c2, c3), …`` of its
+      corners ``c0 … ck`` (see :func:`polygon_loops`): the quads of a file or
+      a generator stay quads for a scanline rasterizer, while both ray
+      casters see the triangles.
 
     Constructing one checks all of this and raises :class:`MeshError`.
     """
@@ -151,6 +157,7 @@ class Mesh:
     uvs: np.ndarray | None
     source: str
     normals_from: str = field(default="given")
+    polygons: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         src = str(self.source)
@@ -181,7 +188,9 @@ class Mesh:
         if self.normals_from not in ("file", "angle-weighted", "analytic", "given"):
             raise MeshError(src, f"normals_from must be file, angle-weighted, analytic or given, "
                                  f"got {self.normals_from!r}")
-        for name, value in (("vertices", v), ("faces", faces), ("normals", normals), ("uvs", uvs)):
+        polygons = None if self.polygons is None else _check_polygons(src, faces, self.polygons)
+        for name, value in (("vertices", v), ("faces", faces), ("normals", normals), ("uvs", uvs),
+                            ("polygons", polygons)):
             if value is not None:
                 value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -226,6 +235,55 @@ class Mesh:
         uv = "with uvs" if self.uvs is not None else "no uvs"
         return (f"Mesh({self.source!r}: {self.vertex_count} vertices, {self.face_count} triangles, "
                 f"{self.normals_from} normals, {uv})")
+
+
+def _fan_continues(faces: np.ndarray) -> np.ndarray:
+    """``(F,)`` bool: triangle i continues the fan of triangle i − 1 (same c0, shared edge c0–c_prev)."""
+    out = np.zeros(len(faces), dtype=bool)
+    out[1:] = (faces[1:, 0] == faces[:-1, 0]) & (faces[1:, 1] == faces[:-1, 2])
+    return out
+
+
+def polygon_ids(faces: np.ndarray, hint: np.ndarray) -> np.ndarray | None:
+    """Polygon ids of consecutive fan triangles: ``hint`` (the source polygon of each triangle)
+    split wherever the fan breaks (a degenerate triangle removed from its middle).
+
+    Returns None when every triangle is its own polygon.
+    """
+    hint = np.asarray(hint)
+    start = np.ones(len(faces), dtype=bool)
+    start[1:] = (hint[1:] != hint[:-1]) | ~_fan_continues(faces)[1:]
+    if start.all():
+        return None
+    return (np.cumsum(start) - 1).astype(np.int32)
+
+
+def _check_polygons(src: str, faces: np.ndarray, polygons) -> np.ndarray:
+    ids = np.asarray(polygons)
+    if ids.shape != (len(faces),) or not np.issubdtype(ids.dtype, np.integer):
+        raise MeshError(src, f"polygons must be an ({len(faces)},) integer array, got shape {ids.shape}")
+    step = np.diff(ids)
+    if ids[0] != 0 or ((step != 0) & (step != 1)).any():
+        raise MeshError(src, "polygons must number the triangles' polygons 0, 1, 2, … in order")
+    broken = (step == 0) & ~_fan_continues(faces)[1:]
+    if broken.any():
+        k = int(np.flatnonzero(broken)[0]) + 1
+        raise MeshError(src, f"face {k} does not continue the fan of polygon {int(ids[k])}")
+    return ids.astype(np.int32)
+
+
+def polygon_loops(faces: np.ndarray, polygons: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Every polygon's corners in order, from its fan: ``(offsets (P + 1,), corners (Σ sizes,))``."""
+    faces = np.asarray(faces)
+    if polygons is None:
+        return np.arange(0, 3 * len(faces) + 1, 3, dtype=np.int64), faces.reshape(-1).astype(np.int32)
+    start = np.ones(len(faces), dtype=bool)
+    start[1:] = polygons[1:] != polygons[:-1]
+    # A polygon's first triangle gives c0 c1 c2; each further one its last corner.
+    take = np.where(start[:, None], np.ones((1, 3), bool), np.array([[False, False, True]]))
+    corners = faces[take]
+    sizes = np.bincount(polygons) + 2
+    return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64), corners.astype(np.int32)
 
 
 def _float_array(src: str, name: str, value, width: int, rows: int | None = None) -> np.ndarray:
@@ -392,6 +450,7 @@ class _Raw:
     vertex_uv: np.ndarray | None = None
     vertex_n: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)  # warnings to give, one each
+    polygon: np.ndarray | None = None  # (T,) the file's polygon of each triangle
 
 
 def _assemble(raw: _Raw, source: str) -> tuple[Mesh, int]:
@@ -442,6 +501,7 @@ def _assemble(raw: _Raw, source: str) -> tuple[Mesh, int]:
     if removed == len(faces):
         raise MeshError(source, f"the mesh has no faces: all {removed} triangles have zero area")
     faces = faces[~zero]
+    polygons = None if raw.polygon is None else polygon_ids(faces, raw.polygon[~zero])
     if vertex_n is not None:
         # Referenced normals were checked; an unreferenced vertex may have none.
         normals = np.array(vertex_n, dtype=np.float64)
@@ -457,7 +517,7 @@ def _assemble(raw: _Raw, source: str) -> tuple[Mesh, int]:
     if vertex_uv is not None:
         vertex_uv = np.array(vertex_uv, dtype=np.float32)
         vertex_uv[~np.isfinite(vertex_uv).all(axis=1)] = 0.0
-    return Mesh(positions, faces, normals, vertex_uv, source, normals_from), removed
+    return Mesh(positions, faces, normals, vertex_uv, source, normals_from, polygons), removed
 
 
 def _check_triangle_count(source: str, count: int) -> None:
@@ -614,7 +674,7 @@ def _read_obj(data: bytes, source: str) -> _Raw:
             result_n = values[idx]
         else:
             result_uv = values[idx]
-    return _Raw(pos, corner_table[tri, 0], result_uv, result_n, notes=notes)
+    return _Raw(pos, corner_table[tri, 0], result_uv, result_n, notes=notes, polygon=polygon)
 
 
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -727,7 +787,7 @@ def _read_ply(data: bytes, source: str) -> _Raw:
         f = int(np.searchsorted(np.cumsum(sizes), k, side="right"))
         raise MeshError(source, f"face {f}: vertex index {flat[k]} is out of range "
                                 f"(the file has {n} vertices)")
-    tri, _ = _fan(sizes)
+    tri, polygon = _fan(sizes)
     corner_v = flat[tri]
     used = np.zeros(n, dtype=bool)
     used[corner_v] = True
@@ -751,7 +811,7 @@ def _read_ply(data: bytes, source: str) -> _Raw:
                 k = int(np.flatnonzero(used)[bad[0]])
                 raise MeshError(source, f"vertex {k}: the uv {_fmt(uvs[k])} {bad[1]}")
             break
-    return _Raw(positions, corner_v, None, None, vertex_uv=uvs, vertex_n=normals)
+    return _Raw(positions, corner_v, None, None, vertex_uv=uvs, vertex_n=normals, polygon=polygon)
 
 
 # --------------------------------------------------------------- built-in meshes
@@ -840,6 +900,18 @@ def _split(quads: np.ndarray, flip: bool = False) -> np.ndarray:
     return np.stack([quads[:, first], quads[:, second]], axis=1).reshape(-1, 3)
 
 
+def _hints(*parts: tuple[str, int]) -> np.ndarray:
+    """Source-polygon hints for triangles made part by part: ("quads", n) pairs, ("tris", n) singles."""
+    out, nxt = [], 0
+    for kind, count in parts:
+        if kind == "quads":
+            out.append(nxt + np.repeat(np.arange(count), 2))
+        else:
+            out.append(nxt + np.arange(count))
+        nxt += count
+    return np.concatenate(out)
+
+
 def _angles(count: int) -> tuple[np.ndarray, np.ndarray]:
     """cos and sin of 2πk/count for k = 0..count, the last equal to the first."""
     k = np.arange(count + 1) % count
@@ -885,9 +957,12 @@ def uv_sphere(rings: int = 16, segments: int = 32, radius: float = 1.0) -> Mesh:
         tris.append(_split(_grid_quads(rings - 2, segments, row), flip=True))
     last = (rings - 1) * row + j
     tris.append(np.stack([last, last + row, last + 1], axis=1))  # the south cap: (i, j), pole j, (i, j + 1)
-    return Mesh((radius * n).astype(np.float32), np.concatenate(tris).astype(np.int32), n.astype(np.float32),
+    faces = np.concatenate(tris).astype(np.int32)
+    hint = _hints(("tris", segments), ("quads", (rings - 2) * segments), ("tris", segments))
+    return Mesh((radius * n).astype(np.float32), faces, n.astype(np.float32),
                 np.stack([u, v], axis=-1).reshape(-1, 2).astype(np.float32),
-                _spec(gen, rings=rings, segments=segments, radius=radius), "analytic")
+                _spec(gen, rings=rings, segments=segments, radius=radius), "analytic",
+                polygon_ids(faces, hint))
 
 
 def _icosahedron() -> tuple[np.ndarray, np.ndarray]:
@@ -983,9 +1058,12 @@ def cylinder(segments: int = 32, radius: float = 1.0, height: float = 1.0, caps:
             rim = start + segments + j
             pair = (rim + 1, rim) if sign < 0 else (rim, rim + 1)
             tris.append(np.stack([start + j, *pair], axis=1))
-    return Mesh(np.concatenate(pos).astype(np.float32), np.concatenate(tris).astype(np.int32),
+    faces = np.concatenate(tris).astype(np.int32)
+    hint = _hints(("quads", segments), ("tris", 2 * segments if caps else 0))
+    return Mesh(np.concatenate(pos).astype(np.float32), faces,
                 np.concatenate(nrm).astype(np.float32), np.concatenate(uv).astype(np.float32),
-                _spec(gen, segments=segments, radius=radius, height=height, caps=caps), "analytic")
+                _spec(gen, segments=segments, radius=radius, height=height, caps=caps), "analytic",
+                polygon_ids(faces, hint))
 
 
 def torus(rings: int = 48, segments: int = 24, radius: float = 1.0, tube: float = 0.25) -> Mesh:
@@ -1018,10 +1096,10 @@ def torus(rings: int = 48, segments: int = 24, radius: float = 1.0, tube: float 
                        np.zeros(n.shape[0])], axis=1)
     uv = np.stack(np.meshgrid(np.arange(rings + 1) / rings, np.arange(segments + 1) / segments,
                               indexing="ij"), axis=-1).reshape(-1, 2)
-    return Mesh((radius * centre + tube * n).astype(np.float32),
-                _split(_grid_quads(rings, segments), flip=True).astype(np.int32), n.astype(np.float32),
+    faces = _split(_grid_quads(rings, segments), flip=True).astype(np.int32)
+    return Mesh((radius * centre + tube * n).astype(np.float32), faces, n.astype(np.float32),
                 uv.astype(np.float32), _spec(gen, rings=rings, segments=segments, radius=radius, tube=tube),
-                "analytic")
+                "analytic", polygon_ids(faces, _hints(("quads", rings * segments))))
 
 
 def grid(nx: int = 1, ny: int = 1) -> Mesh:
@@ -1041,9 +1119,10 @@ def grid(nx: int = 1, ny: int = 1) -> Mesh:
     i, j = i.reshape(-1), j.reshape(-1)
     pos = np.stack([(2 * i - nx) / nx, (2 * j - ny) / ny, np.zeros(len(i))], axis=1)
     normals = np.zeros_like(pos) + (0.0, 0.0, 1.0)
-    return Mesh(pos.astype(np.float32), _split(_grid_quads(ny, nx)).astype(np.int32),
+    faces = _split(_grid_quads(ny, nx)).astype(np.int32)
+    return Mesh(pos.astype(np.float32), faces,
                 normals.astype(np.float32), np.stack([i / nx, j / ny], axis=1).astype(np.float32),
-                _spec(gen, nx=nx, ny=ny), "analytic")
+                _spec(gen, nx=nx, ny=ny), "analytic", polygon_ids(faces, _hints(("quads", nx * ny))))
 
 
 # ------------------------------------------------------------------------ teapot
@@ -1189,8 +1268,10 @@ def _tessellate(control: np.ndarray, n: int, scale: float, source: str) -> Mesh:
     k = np.arange(n + 1) / n
     uv = np.stack(np.meshgrid(k, k, indexing="xy"), axis=-1).reshape(1, m, 2)
     uv = np.broadcast_to(uv, (len(control), m, 2)).reshape(-1, 2)
-    return Mesh(positions, tris[keep].astype(np.int32), normal.astype(np.float32), uv.astype(np.float32),
-                source, "analytic")
+    faces = tris[keep].astype(np.int32)
+    hint = _hints(("quads", len(quads)))[keep]
+    return Mesh(positions, faces, normal.astype(np.float32), uv.astype(np.float32),
+                source, "analytic", polygon_ids(faces, hint))
 
 
 #: The generators by kind name, as a scene file will name them.

@@ -228,6 +228,9 @@ class MeshObject:
     source: str = ""
     steps: tuple[tuple[str, Any], ...] = ()
     type: Literal["mesh"] = "mesh"
+    #: ``(F,)`` int32 polygon of each triangle (consecutive fans), or None: every
+    #: triangle its own polygon. Only the scanline rasterizer sees polygons.
+    polygons: np.ndarray | None = None
 
     @property
     def triangle_count(self) -> int:

@@ -418,7 +418,7 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
         raise t.error("transform", f"moves the mesh beyond ±{MAX_COORD:g} (float32 would lose it)")
     return MeshObject(vertices=vertices.astype(np.float32), faces=mesh.faces.astype(np.int32),
                       normals=normals.astype(np.float32), uvs=mesh.uvs, material=material, shading=shading,
-                      source=str(mesh.source), steps=tuple(steps))
+                      source=str(mesh.source), steps=tuple(steps), polygons=mesh.polygons)
 
 
 #: The keys of a scene file's top level.

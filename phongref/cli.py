@@ -80,11 +80,11 @@ def _with_flags(scene, flags: dict[str, str] | None = None, **overrides: int | N
         raise PhongrefError(f"{(flags or _FLAGS).get(key, _FLAGS.get(key, key))}: {exc.problem}") from None
 
 
-def _render_scene(scene, renderer: str):
-    if renderer == "native":
+def _render_scene(scene, renderer: str, interpolation: str = "perspective", progress=None):
+    if renderer in ("native", "raster"):
         from phongref.native import render
 
-        return render(scene)
+        return render(scene, progress=progress, raster=interpolation if renderer == "raster" else None)
     from phongref.mitsuba import render_mitsuba
 
     return render_mitsuba(scene)
@@ -103,6 +103,9 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise PhongrefError(f"--encoding: applies to PNG output only; {args.output} is an EXR "
                             "(linear float32, never encoded)")
     encoding = args.encoding or "srgb"
+    if args.interpolation is not None and args.renderer != "raster":
+        raise PhongrefError(f"--interpolation: applies to --renderer raster only, not {args.renderer}")
+    args.interpolation = args.interpolation or "perspective"
     if args.all:
         if args.scene:
             raise PhongrefError("give either a setup/scene or --all, not both")
@@ -113,7 +116,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         with progress_bar("rendering", len(names)) as advance:
             for name in names:
                 scene = _with_flags(setups.load(name), **overrides)
-                image = _render_scene(scene, args.renderer)
+                image = _render_scene(scene, args.renderer, args.interpolation)
                 write_exr(out / f"{name}.exr", image)
                 write_png(out / f"{name}.png", image, encoding)
                 advance(name)
@@ -125,9 +128,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise PhongrefError(f"{args.output}: unsupported image type; use .png or .exr")
     name, scene = setups.resolve(args.scene)
     scene = _with_flags(scene, **overrides)
-    if args.renderer == "native":
-        from phongref.native import render
-
+    if args.renderer in ("native", "raster"):
         with progress_bar(f"rendering {name}", scene.render.height) as advance:
             done = [0]
 
@@ -135,7 +136,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                 advance("", rows - done[0])
                 done[0] = rows
 
-            image = render(scene, progress=rows_done)
+            image = _render_scene(scene, args.renderer, args.interpolation, rows_done)
     else:
         image = _render_scene(scene, args.renderer)
     write_image(args.output, image, encoding)
@@ -341,7 +342,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spp", type=int, help="samples per pixel, a perfect square")
     p.add_argument("--encoding", choices=ENCODINGS, default=None,
                    help="PNG encoding: sRGB (default) or the clamped linear values (PNG only)")
-    p.add_argument("--renderer", choices=("native", "mitsuba"), default="native")
+    p.add_argument("--renderer", choices=("native", "raster", "mitsuba"), default="native",
+                   help="native: the numpy ray caster (default); raster: the same, with meshes "
+                        "scan-converted by the scanline rasterizer; mitsuba: Mitsuba 3")
+    p.add_argument("--interpolation", choices=("perspective", "screen"), default=None,
+                   help="the rasterizer's interpolation (with --renderer raster): perspective-correct "
+                        "(default, equal to the ray caster) or screen-space, as the classic scanline "
+                        "algorithm interpolates")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("compare", help="compare native renders with Mitsuba (exit 1 on a failure)")

@@ -53,6 +53,12 @@ class Hits:
     uv
         Surface parameterisation (Mitsuba's for each shape), ``(N, 2)``,
         when it was asked for (texture lookups), else None.
+    corners, weights
+        Where the scanline rasterizer interpolated in screen space: the four
+        mesh vertices ``(N, 4)`` int32 (-1 for hits it did not make) and
+        their weights ``(N, 4)`` float32 (summing to 1), by which the
+        vertices' intensities (Gouraud) or normals (Phong) are blended
+        instead of by ``bary``; else None.
     """
 
     t: np.ndarray
@@ -66,6 +72,8 @@ class Hits:
     prim: np.ndarray | None = None
     bary: np.ndarray | None = None
     uv: np.ndarray | None = None
+    corners: np.ndarray | None = None
+    weights: np.ndarray | None = None
 
     @property
     def n(self) -> np.ndarray:

@@ -19,6 +19,7 @@ from phongref import memory
 from phongref.native.camera import primary_rays
 from phongref.native.film import LABEL_LIGHTS, NO_OBJECT, SampleImage
 from phongref.native.materials import ShadingTables
+from phongref.native.raster import Rasterizer
 from phongref.native.shading import bake_meshes, shade_hits
 from phongref.native.shapes import Geometry
 from phongref.scene import Scene
@@ -32,7 +33,8 @@ f32 = np.float32
 
 
 def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
-                rows: slice, cols: slice, labels: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+                rows: slice, cols: slice, labels: bool = False, raster: Rasterizer | None = None
+                ) -> tuple[np.ndarray, np.ndarray | None]:
     """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, and their labels.
 
     Labels (``(N, 2 + L)`` int32, see :class:`~phongref.native.film.SampleImage`)
@@ -40,7 +42,7 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
     """
     r = scene.render
     origin, d = primary_rays(scene.camera, r.width, r.height, r.strata, rows, cols)
-    idx, hits = geometry.trace(origin, d)
+    idx, hits = geometry.trace(origin, d) if raster is None else raster.trace(origin, d, rows, cols)
     count = d.shape[0]
     seen = np.zeros((idx.size, len(scene.lights)), dtype=bool) if labels else None
     if idx.size == count:  # every sample hit something
@@ -62,9 +64,9 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
 
 
 def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
-                 rows: slice, cols: slice) -> np.ndarray:
+                 rows: slice, cols: slice, raster: Rasterizer | None = None) -> np.ndarray:
     k = scene.render.strata
-    radiance, _ = _trace_tile(scene, geometry, tables, baked, rows, cols)
+    radiance, _ = _trace_tile(scene, geometry, tables, baked, rows, cols, raster=raster)
     # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
     band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
     return band.reshape(3, rows.stop - rows.start, cols.stop - cols.start).transpose(1, 2, 0)
@@ -79,8 +81,12 @@ def _tiles(width: int, height: int, spp: int) -> list[tuple[slice, slice]]:
             for i in range(0, height, rows_per_tile) for j in range(0, width, cols_per_tile)]
 
 
-def render_samples(scene: Scene) -> SampleImage:
+def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
     """Render ``scene`` natively, keeping every sample and its labels.
+
+    ``raster`` (``"perspective"`` or ``"screen"``) scan-converts the meshes
+    with :class:`~phongref.native.raster.Rasterizer` in that interpolation
+    mode instead of ray casting them.
 
     The label-aware comparison needs each sample, not only the pixels:
     see :mod:`phongref.native.film` for the sample grid. Memory grows with
@@ -98,11 +104,13 @@ def render_samples(scene: Scene) -> SampleImage:
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
     baked = bake_meshes(scene, tables, geometry)
+    rasterizer = None if raster is None else Rasterizer(scene, geometry, raster)
     n_labels = LABEL_LIGHTS + len(scene.lights)
     samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
     labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
     for rows, cols in _tiles(r.width, r.height, r.spp):
-        radiance, lab = _trace_tile(scene, geometry, tables, baked, rows, cols, labels=True)
+        radiance, lab = _trace_tile(scene, geometry, tables, baked, rows, cols, labels=True,
+                                 raster=rasterizer)
         nr, nc = rows.stop - rows.start, cols.stop - cols.start
         # Camera order (b, a, row, col) → sample grid (row·k + b, col·k + a).
         grid = (slice(rows.start * k, rows.stop * k), slice(cols.start * k, cols.stop * k))
@@ -113,13 +121,17 @@ def render_samples(scene: Scene) -> SampleImage:
 
 
 def render(scene: Scene, *, threads: int | None = None,
-           progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+           progress: Callable[[int, int], None] | None = None, raster: str | None = None) -> np.ndarray:
     """Render ``scene`` natively.
 
     Parameters
     ----------
     scene
         A validated scene.
+    raster
+        ``None`` (ray cast everything) or an interpolation mode of the
+        scanline rasterizer, ``"perspective"`` or ``"screen"``, which then
+        scan-converts the meshes (:mod:`phongref.native.raster`).
     threads
         Worker threads (default: the number of CPUs, at most 8).
     progress
@@ -136,6 +148,7 @@ def render(scene: Scene, *, threads: int | None = None,
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
     baked = bake_meshes(scene, tables, geometry)
+    rasterizer = None if raster is None else Rasterizer(scene, geometry, raster)
     tiles = _tiles(r.width, r.height, r.spp)
     image = np.empty((r.height, r.width, 3), dtype=f32)
     threads = threads or min(os.cpu_count() or 1, 8)
@@ -143,7 +156,7 @@ def render(scene: Scene, *, threads: int | None = None,
 
     def work(tile: tuple[slice, slice]) -> tuple[slice, slice]:
         rows, cols = tile
-        image[rows, cols] = _render_tile(scene, geometry, tables, baked, rows, cols)
+        image[rows, cols] = _render_tile(scene, geometry, tables, baked, rows, cols, rasterizer)
         return tile
 
     def finished(tile: tuple[slice, slice]) -> None:

@@ -179,6 +179,10 @@ def shade_hits(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geomet
         prim = hits.prim[rows]
         if mesh.shading == "flat":
             out[rows] = values[prim]
+        elif hits.corners is not None and (hits.corners[rows, 0] >= 0).all():
+            # The scanline rasterizer's screen-space blend of the polygon's corners.
+            w = hits.weights[rows]
+            out[rows] = (values[hits.corners[rows]] * w[..., None]).sum(axis=1)
         else:
             out[rows] = models.barycentric_interpolation(values[mesh.faces[prim]], hits.bary[rows])
         if seen is not None:

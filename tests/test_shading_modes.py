@@ -272,3 +272,17 @@ def test_only_a_scene_with_a_gouraud_mesh_loosens_max_rel_and_says_why():
     assert max_rel(scene([mesh("flat")])).value == DEFAULTS["max_rel"].value
     loose = max_rel(scene([mesh("gouraud")]))
     assert loose.value == 1.5e-4 and "Gouraud" in loose.reason and "barycentrics" in loose.reason
+
+
+@pytest.mark.parametrize("shading, where", [("gouraud", [0.0, 0.0, 0.0]), ("flat", [1.0 / 3, -1.0 / 3, 0.0])])
+def test_a_point_light_exactly_at_an_evaluation_point_adds_nothing_there_in_both_renderers(shading, where):
+    # A grid vertex (Gouraud) or a triangle's centroid (flat): L is 0/0 there; both leave that light out.
+    from phongref.compare import compare_samples
+
+    at = {"type": "point", "position": where, "intensity": [1.0, 1.0, 1.0]}
+    far = {"type": "point", "position": [0.0, 0.0, 3.0], "intensity": [0.5, 0.5, 0.5]}
+    s = scene([mesh(shading, {"kind": "grid", "nx": 2, "ny": 2})], lights=[at, far], size=(32, 32), spp=1)
+    native, other = render_samples(s), render_mitsuba_samples(s)
+    assert np.isfinite(other.samples).all() and np.isfinite(native.samples).all()
+    c = compare_samples("light on a vertex", native, other, scene=s)
+    assert c.passed, [x.describe() for x in c.failures]

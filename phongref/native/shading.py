@@ -125,7 +125,9 @@ def evaluation_points(geometry: Geometry, i: int, eye: np.ndarray) -> Hits:
     p = np.ascontiguousarray(p.T).T  # the (3, N) memory of the hit record
     n = np.ascontiguousarray(np.asarray(n, f32).T).T
     to_eye = np.asarray(eye, f32) - p
-    v = to_eye / np.sqrt(dot(to_eye, to_eye))[:, None]
+    length = np.sqrt(dot(to_eye, to_eye))
+    # The eye exactly at a vertex: V is undefined there; take the normal (the point is not in view).
+    v = np.where((length > 0)[:, None], to_eye / np.maximum(length, f32(1e-30))[:, None], n)
     count = p.shape[0]
     return Hits(t=np.zeros(count, f32), p=p, ng=n, ns=n, front=dot(n, v) >= 0, v=v,
                 material=np.full(count, geometry.material[i], np.int32), obj=np.full(count, i, np.int32),

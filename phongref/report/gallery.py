@@ -8,6 +8,7 @@ encoding; phongref's choices are in :data:`SETUP_NOTE` and on the page.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -155,7 +156,8 @@ def composite_png(path: Path, figure: Figure, which: str, encoding: str) -> None
         image = c.native if which == "native" else c.other
         ax.imshow(to_display(image, encoding), interpolation="nearest")
         ax.set_title(s.label, y=-0.16, color="white", fontsize=9)
-    fig.suptitle(f"{figure.title}\n({which})", color="white", fontsize=8)
+    title = textwrap.fill(figure.title, width=max(30, 16 * cols))  # the figure's width, in characters
+    fig.suptitle(f"{title}\n({which})", color="white", fontsize=8)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100, facecolor="black")

@@ -499,7 +499,7 @@ def _assemble(raw: _Raw, source: str) -> tuple[Mesh, int]:
     zero = _zero_area(positions, faces)
     removed = int(zero.sum())
     if removed == len(faces):
-        raise MeshError(source, f"the mesh has no faces: all {removed} triangles have zero area")
+        raise MeshError(source, f"the mesh has no faces: {'its only triangle has' if removed == 1 else f'all {removed} triangles have'} zero area")
     faces = faces[~zero]
     polygons = None if raw.polygon is None else polygon_ids(faces, raw.polygon[~zero])
     if vertex_n is not None:
@@ -542,7 +542,13 @@ def _fan(polygon_sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # ------------------------------------------------------------------------- OBJ
 
 
-_PLURAL = {"vertex": "vertices", "texture coordinate": "texture coordinates", "normal": "normals"}
+_PLURAL = {"vertex": "vertices", "texture coordinate": "texture coordinates", "normal": "normals",
+           "face": "faces", "triangle": "triangles"}
+
+
+def _counted(n: int, what: str) -> str:
+    """``"1 vertex"``, ``"3 vertices"``."""
+    return f"{n} {what if n == 1 else _PLURAL.get(what, what + 's')}"
 
 
 def _read_obj(data: bytes, source: str) -> _Raw:
@@ -627,7 +633,7 @@ def _read_obj(data: bytes, source: str) -> _Raw:
             sizes.append(len(parts) - 1)
             face_line.append(start)
     if not sizes:
-        what = "is empty" if not position_line else f"has {len(position_line)} vertices but no faces"
+        what = "is empty" if not position_line else f"has {_counted(len(position_line), 'vertex')} but no faces"
         raise MeshError(source, f"the mesh has no faces (the file {what})")
     sizes_a = np.array(sizes, dtype=np.int64)
     _check_triangle_count(source, int((sizes_a - 2).sum()))
@@ -643,7 +649,7 @@ def _read_obj(data: bytes, source: str) -> _Raw:
             k = int(np.flatnonzero(bad)[0])
             line = face_line[int(np.searchsorted(np.cumsum(sizes_a), k, side="right"))]
             raise MeshError(source, f"line {line}: {what} index {idx[k] + 1} is out of range "
-                                    f"(the file has {counts[what]} {_PLURAL[what]})")
+                                    f"(the file has {_counted(counts[what], what)})")
     pos = np.array(positions, dtype=np.float64).reshape(-1, 3)
     _check_finite(source, pos, position_line, "vertex")
     result_uv = result_n = None
@@ -747,8 +753,8 @@ def _read_ply(data: bytes, source: str) -> _Raw:
         if values.dtype.names:
             values = values[values.dtype.names[-1]]
         if len(values) != length:
-            raise MeshError(source, f"the PLY file is truncated: {len(values)} of {length} "
-                                    f"{element}s")
+            raise MeshError(source, f"the PLY file is truncated: {len(values)} of "
+                                    f"{_counted(length, element)}")
         return values
 
     xyz = [column(vdata, c, n, "vertex") for c in "xyz"]
@@ -760,7 +766,7 @@ def _read_ply(data: bytes, source: str) -> _Raw:
         raise MeshError(source, f"vertex {bad[0]} {_fmt(positions[bad[0]])} {bad[1]}")
     face = elements.get("face")
     if face is None or not face.get("length"):
-        raise MeshError(source, f"the mesh has no faces (the file has {n} vertices but no face element)")
+        raise MeshError(source, f"the mesh has no faces (the file has {_counted(n, 'vertex')} but no face element)")
     m = int(face["length"])
     lists = None
     for name in ("vertex_indices", "vertex_index"):
@@ -786,7 +792,7 @@ def _read_ply(data: bytes, source: str) -> _Raw:
         k = int(np.flatnonzero(bad)[0])
         f = int(np.searchsorted(np.cumsum(sizes), k, side="right"))
         raise MeshError(source, f"face {f}: vertex index {flat[k]} is out of range "
-                                f"(the file has {n} vertices)")
+                                f"(the file has {_counted(n, 'vertex')})")
     tri, polygon = _fan(sizes)
     corner_v = flat[tri]
     used = np.zeros(n, dtype=bool)
@@ -829,6 +835,13 @@ def builtin_mesh_names() -> tuple[str, ...]:
     - ``cube_faceted``: the same cube with one ``vn`` per face and a ``vt`` per
       face corner: 24 mesh vertices, the file's 8 first.
     - ``octahedron``: an ASCII PLY, vertices (±1, 0, 0), (0, ±1, 0), (0, 0, ±1).
+    - ``t_junction``: a large quad beside two small ones whose shared vertex
+      (1, 1, 0) lies on the large quad's edge without being its corner;
+      ``t_junction_fixed``: the large polygon as a pentagon holding it.
+    - ``corrugated``: a sheet of 8 teeth (height 0.25) over [-2, 2] × [-1, 1],
+      no normals, so its inner angle-weighted normals are all +z;
+      ``corrugated_split``: the same with each strip's own corners and face
+      normal.
     """
     return tuple(sorted(p.stem for p in _data_dir().iterdir() if p.suffix in _FORMATS))
 

@@ -415,6 +415,9 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
     normals = mesh.normals.astype(np.float64) @ np.linalg.inv(matrix[:3, :3])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     if np.abs(vertices).max() > MAX_COORD:
+        if np.abs(mesh.vertices).max() > MAX_COORD:  # the mesh itself, before any transform
+            raise t.error("file" if has_file else "generate",
+                          f"{mesh.source}: a vertex lies beyond ±{MAX_COORD:g} (float32 would lose it)")
         raise t.error("transform", f"moves the mesh beyond ±{MAX_COORD:g} (float32 would lose it)")
     return MeshObject(vertices=vertices.astype(np.float32), faces=mesh.faces.astype(np.int32),
                       normals=normals.astype(np.float32), uvs=mesh.uvs, material=material, shading=shading,

@@ -87,7 +87,8 @@ def define() -> type:
 
         def _light(self, scene, emitter, si, bsdf, ctx, active):
             ds, spec = emitter.sample_direction(si, mi.Point2f(0.5), active)
-            active = active & (ds.pdf != 0)
+            # A point light exactly at the point has no direction (0/0): it adds nothing, as natively.
+            active = active & (ds.pdf != 0) & (ds.dist > 0)
             poly = self.fatt.get(emitter.id())
             if poly is not None:
                 c1, c2, c3, clamp = poly

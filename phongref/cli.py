@@ -275,7 +275,8 @@ def _json_safe(value):
 def cmd_report(args: argparse.Namespace) -> int:
     from phongref.report import build_report
 
-    page, passed = build_report(args.output, args.names, galleries=not args.no_gallery)
+    page, passed = build_report(args.output, args.names, galleries=not args.no_gallery,
+                                problems_page=not args.no_gallery)
     print(f"wrote {printable(page)}" + ("" if passed else " (some comparisons FAIL: see the report)"))
     return EXIT_OK if passed else EXIT_FAIL
 
@@ -291,6 +292,24 @@ def cmd_gallery(args: argparse.Namespace) -> int:
                 spp=args.spp)
     page, passed = write_gallery(args.which, args.output, args.encoding, args.size, args.spp)
     print(f"wrote {printable(page)}" + ("" if passed else " (some spheres FAIL: see the page)"))
+    return EXIT_OK if passed else EXIT_FAIL
+
+
+#: The demos of ``phongref problems`` (phongref.report.problems.DEMOS, named here so that building
+#: the parser imports nothing heavy).
+PROBLEM_DEMOS = ("mach_bands", "highlights", "silhouette", "perspective", "orientation", "t_junction",
+                 "vertex_normals")
+
+
+def cmd_problems(args: argparse.Namespace) -> int:
+    from phongref.report import write_problems
+    from phongref.report.problems import DEMOS
+
+    unknown = [d for d in args.demos if d not in DEMOS]
+    if unknown:
+        raise PhongrefError(f"unknown demo {printable(unknown[0])!r}; choose from {', '.join(DEMOS)}")
+    page, passed = write_problems(args.output, args.demos or None)
+    print(f"wrote {printable(page)}" + ("" if passed else " (a check FAILS: see the page)"))
     return EXIT_OK if passed else EXIT_FAIL
 
 
@@ -313,8 +332,22 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    """Print a built-in setup's TOML file as it stands (to render it elsewhere)."""
-    print(setups.path(args.name).read_text(encoding="utf-8"), end="")
+    """Print a built-in setup's TOML file as it stands (to render it elsewhere).
+
+    A mesh file named relative to the setup is printed as an absolute path,
+    so the TOML works wherever it is saved.
+    """
+    import json
+    import re
+
+    path = setups.path(args.name)
+    text = path.read_text(encoding="utf-8")
+
+    def absolute(m: re.Match) -> str:
+        name = json.loads(m.group(2))
+        return m.group(1) + json.dumps(str((path.parent / name).resolve()), ensure_ascii=False)
+
+    print(re.sub(r'^(file\s*=\s*)("(?:[^"\\]|\\.)*")\s*$', absolute, text, flags=re.M), end="")
     return EXIT_OK
 
 
@@ -366,7 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="the main job: both renderers, every setup, an HTML report")
     p.add_argument("-o", "--output", default="reports", help="report folder (default: reports/)")
     p.add_argument("names", nargs="*", help="setups and scene files (default: every setup)")
-    p.add_argument("--no-gallery", action="store_true", help="skip the sphere galleries")
+    p.add_argument("--no-gallery", action="store_true",
+                   help="skip the sphere galleries and the problems-of-interpolated-shading page")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("gallery", help="render Foley's Kd / Ka / specular sphere figures and the shading "
@@ -378,6 +412,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=int, default=128, help="pixels per sphere image (default 128)")
     p.add_argument("--spp", type=int, default=4, help="samples per pixel, a perfect square (default 4)")
     p.set_defaults(func=cmd_gallery)
+
+    p = sub.add_parser("problems", help="the problems of interpolated shading (Mach bands, lost highlights, "
+                       "silhouettes, perspective, orientation, T-junctions, vertex normals), rendered and "
+                       "measured")
+    p.add_argument("demos", nargs="*", metavar="DEMO",
+                   help=f"which demos (default: all): {', '.join(PROBLEM_DEMOS)}")
+    p.add_argument("-o", "--output", default="reports/problems", help="folder (default: reports/problems/)")
+    p.set_defaults(func=cmd_problems)
 
     p = sub.add_parser("doctor", help="show the Mitsuba variant in use and why")
     p.set_defaults(func=cmd_doctor)

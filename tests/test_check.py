@@ -378,7 +378,11 @@ def test_cli_report_dir_unwritable(tmp_path, capsys):
 def test_show_parses_as_the_same_scene(capsys, name):
     rc, out, err = run_cli(["show", name], capsys)
     assert rc == 0 and err == ""
-    assert out == setups.path(name).read_text(encoding="utf-8")
+    text = setups.path(name).read_text(encoding="utf-8")
+    # Unchanged, except that a mesh file is named by its absolute path (the TOML works anywhere).
+    same = [a == b or (a.startswith("file = ") and b.startswith('file = "/'))
+            for a, b in zip(text.splitlines(), out.splitlines(), strict=True)]
+    assert all(same) and (out == text) == ("file = " not in text)
     shown = parse_scene(tomllib.loads(out))
     loaded = setups.load(name)
     # Meshes hold arrays (compared by identity as dataclasses): compare them by value.
@@ -386,7 +390,8 @@ def test_show_parses_as_the_same_scene(capsys, name):
         if getattr(a, "type", "") == "mesh":
             for field in ("vertices", "faces", "normals"):
                 np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
-            assert (a.material, a.shading, a.source, a.steps) == (b.material, b.shading, b.source, b.steps)
+            assert (a.material, a.shading, a.steps) == (b.material, b.shading, b.steps)
+            assert Path(a.source).resolve() == Path(b.source).resolve()
         else:
             assert a == b
     assert dataclasses.replace(shown, source=loaded.source, objects=()) == dataclasses.replace(loaded, objects=())

@@ -143,3 +143,45 @@ def test_spheres_are_ray_cast_and_merged_with_rasterized_meshes_by_depth():
     a, b = render_samples(s, raster="screen"), render_samples(s)
     assert (a.labels[..., 0] == b.labels[..., 0]).mean() > 0.995
     assert (a.labels[..., 0] == 1).sum() > 50 and (a.labels[..., 0] == 0).sum() > 50
+
+
+@pytest.mark.parametrize("angle", [0.0, 55.0, 90.0])
+@pytest.mark.parametrize("interpolation", ["screen", "perspective"])
+def test_triangles_that_share_edges_leave_no_sample_uncovered_and_none_twice(angle, interpolation):
+    # A 7×7 grid turned in the image plane: its diagonals and edges cross sample centres exactly.
+    s = scene_of([{"type": "mesh", "material": "m", "generate": {"kind": "grid", "nx": 7, "ny": 7},
+                   "transform": [{"scale": 1.5}, {"rotate": [0.0, 0.0, 1.0], "angle": angle}]}],
+                 size=(97, 97))
+    s = dataclasses.replace(s, objects=(dataclasses.replace(s.objects[0], polygons=None),))
+    r = Rasterizer(s, Geometry(s), interpolation)
+    X, Y, _ = project(s, s.objects[0].vertices)
+    # Inside the square (its outline from the projected corners), a sample away from the outline.
+    c = np.array([[X[i], Y[i]] for i in (0, 7, 63, 56)])  # corners in order around the square
+    rows, cols = np.mgrid[0:97, 0:97] + 0.5
+    dists = []
+    for p, q in zip(c, np.roll(c, -1, axis=0), strict=True):
+        edge = q - p
+        dists.append((edge[0] * (rows - p[1]) - edge[1] * (cols - p[0])) / np.hypot(*edge))
+    dists = np.array(dists)
+    inside = (dists > 1.0).all(axis=0) | (dists < -1.0).all(axis=0)  # either winding on screen
+    assert inside.sum() > 1000
+    assert (r.buffers.obj[inside] == 0).all()
+
+
+def test_every_problem_demo_shows_its_artefact_and_keeps_its_checks(tmp_path):
+    from phongref.report.problems import DEMOS, build_problems
+
+    pages = build_problems(tmp_path)
+    assert [p["key"] for p in pages] == list(DEMOS)
+    for p in pages:
+        assert p["passed"], (p["key"], [c for c in p["checks"] if not c[1]])
+        assert p["numbers"] and p["images"] and (tmp_path / p["plot"]).stat().st_size > 1000
+        for im in p["images"]:
+            assert (tmp_path / im["file"]).stat().st_size > 100
+
+
+def test_the_cli_names_every_demo():
+    from phongref.cli import PROBLEM_DEMOS
+    from phongref.report.problems import DEMOS
+
+    assert PROBLEM_DEMOS == tuple(DEMOS)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,10 +20,12 @@ from phongref import memory
 from phongref.native.camera import primary_rays
 from phongref.native.film import LABEL_LIGHTS, NO_OBJECT, SampleImage
 from phongref.native.materials import ShadingTables
-from phongref.native.raster import Rasterizer
 from phongref.native.shading import bake_meshes, shade_hits
 from phongref.native.shapes import Geometry
 from phongref.scene import Scene
+
+if TYPE_CHECKING:  # the rasterizer's numba kernels load only when a render asks for it
+    from phongref.native.raster import Rasterizer
 
 __all__ = ["render", "render_samples", "BAND_SAMPLES"]
 
@@ -81,6 +84,14 @@ def _tiles(width: int, height: int, spp: int) -> list[tuple[slice, slice]]:
             for i in range(0, height, rows_per_tile) for j in range(0, width, cols_per_tile)]
 
 
+def _rasterizer(scene: Scene, geometry: Geometry, raster: str | None) -> Rasterizer | None:
+    if raster is None:
+        return None
+    from phongref.native.raster import Rasterizer
+
+    return Rasterizer(scene, geometry, raster)
+
+
 def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
     """Render ``scene`` natively, keeping every sample and its labels.
 
@@ -104,7 +115,7 @@ def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
     baked = bake_meshes(scene, tables, geometry)
-    rasterizer = None if raster is None else Rasterizer(scene, geometry, raster)
+    rasterizer = _rasterizer(scene, geometry, raster)
     n_labels = LABEL_LIGHTS + len(scene.lights)
     samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
     labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
@@ -148,7 +159,7 @@ def render(scene: Scene, *, threads: int | None = None,
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
     baked = bake_meshes(scene, tables, geometry)
-    rasterizer = None if raster is None else Rasterizer(scene, geometry, raster)
+    rasterizer = _rasterizer(scene, geometry, raster)
     tiles = _tiles(r.width, r.height, r.spp)
     image = np.empty((r.height, r.width, 3), dtype=f32)
     threads = threads or min(os.cpu_count() or 1, 8)

@@ -111,9 +111,13 @@ def _scan(X, Y, iz, offsets, corners, tri_start, obj, zbuf, out_obj, out_prim, o
             for e in range(n):
                 i = corners[a + e]
                 j = corners[a + (e + 1) % n]
+                # Each edge from its upper end (then its lower index): the polygons that share an
+                # edge then find bit-identical crossings there, and no sample falls between them.
+                if Y[i] > Y[j] or (Y[i] == Y[j] and i > j):
+                    i, j = j, i
                 yi = Y[i]
                 yj = Y[j]
-                if (yi <= yc < yj) or (yj <= yc < yi):
+                if yi <= yc < yj:
                     s = (yc - yi) / (yj - yi)
                     x = X[i] + s * (X[j] - X[i])
                     z = iz[i] + s * (iz[j] - iz[i])

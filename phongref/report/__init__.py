@@ -6,6 +6,6 @@
 in ``templates/``).
 """
 
-from phongref.report.report import build_report, write_gallery
+from phongref.report.report import build_report, write_gallery, write_problems
 
-__all__ = ["build_report", "write_gallery"]
+__all__ = ["build_report", "write_gallery", "write_problems"]

@@ -58,7 +58,7 @@ FOLDER_MARKER = ".phongref"
 #: In each run folder: whose it is and whether it is published.
 RUN_MARKER = ".phongref-run"
 LOCK_FILE = ".phongref.lock"
-PAGE_KINDS = ("report", "gallery", "check")
+PAGE_KINDS = ("report", "gallery", "check", "problems")
 
 
 def _require_folder(path: Path) -> None:

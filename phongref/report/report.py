@@ -19,7 +19,7 @@ from phongref.compare import Comparison, compare_setup
 from phongref.compare.thresholds import IDIFF_FAIL
 from phongref.image import write_png
 from phongref.progress import progress_bar
-from phongref.report import gallery
+from phongref.report import gallery, problems
 from phongref.report.publish import (
     colourbar_css,
     environment_info,
@@ -29,7 +29,7 @@ from phongref.report.publish import (
 )
 from phongref.scene import Scene
 
-__all__ = ["build_report", "write_gallery"]
+__all__ = ["build_report", "write_gallery", "write_problems"]
 
 DIFF_CMAP, SSIM_CMAP = "inferno", "viridis"
 
@@ -98,7 +98,8 @@ def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int) -> dict
 
 
 def build_report(out_dir: str | Path = "reports", names: list[str] | None = None,
-                 galleries: bool = True, variant: str | None = None) -> tuple[Path, bool]:
+                 galleries: bool = True, variant: str | None = None,
+                 problems_page: bool = True) -> tuple[Path, bool]:
     """Render, compare and write the report; return (page path, all passed).
 
     ``names`` are built-in setups and scene files, mixed (default: every
@@ -109,7 +110,8 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
     entries = setups.resolve_all(names or [])
     variant = variant or choose_variant().name
     keys = list(gallery.FIGURES) if galleries else []
-    total = len(entries) + gallery.gallery_count(keys)
+    demo_keys = list(problems.DEMOS) if problems_page else []
+    total = len(entries) + gallery.gallery_count(keys) + len(demo_keys)
     t0 = time.perf_counter()
     with publish(out_dir) as (run_dir, write_page), progress_bar("report", total) as advance:
         rows = []
@@ -121,12 +123,19 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
         if figures:
             write_page_to(run_dir / "gallery" / "index.html",
                           _gallery_html(figures, "linear", variant, prefix="", back="../../index.html"))
+        demos = problems.build_problems(run_dir / "problems", demo_keys, advance) if demo_keys else []
+        if demos:
+            write_page_to(run_dir / "problems" / "index.html",
+                          _problems_html(demos, variant, prefix="", back="../../index.html"))
         rows.sort(key=lambda r: r["passed"])  # failures first, stable otherwise
-        n_fail = sum(not r["passed"] for r in rows) + sum(not f["passed"] for f in figures)
+        n_fail = (sum(not r["passed"] for r in rows) + sum(not f["passed"] for f in figures)
+                  + sum(not d["passed"] for d in demos))
         html = render_template(
             "report.html.j2", rows=rows, env=environment_info(variant), n_fail=n_fail,
             figures=[{"key": f["key"], "passed": f["passed"]} for f in figures],
             gallery_page=f"{run_dir.name}/gallery/index.html" if figures else None,
+            problems_page=f"{run_dir.name}/problems/index.html" if demos else None,
+            demos=[{"key": d["key"], "title": d["title"], "passed": d["passed"]} for d in demos],
             diff_bar=colourbar_css(DIFF_CMAP), ssim_bar=colourbar_css(SSIM_CMAP),
             idiff_fail=IDIFF_FAIL, elapsed=f"{time.perf_counter() - t0:.1f} s")
         write_page(html)
@@ -156,3 +165,22 @@ def write_gallery(which: str = "all", out_dir: str | Path = "reports/gallery", e
         figures = gallery.build_gallery(run_dir, keys, encoding, size, spp, variant, advance)
         write_page(_gallery_html(figures, encoding, variant, prefix=f"{run_dir.name}/", back=None))
     return Path(out_dir) / "index.html", all(f["passed"] for f in figures)
+
+
+def _problems_html(demos: list[dict], variant: str | None, prefix: str, back: str | None) -> str:
+    return render_template("problems.html.j2", demos=demos, prefix=prefix, back=back,
+                           env=environment_info(variant))
+
+
+def write_problems(out_dir: str | Path = "reports/problems", keys: list[str] | None = None,
+                   variant: str | None = None) -> tuple[Path, bool]:
+    """``phongref problems``: the demos of interpolated shading's problems into ``out_dir/index.html``."""
+    from phongref.mitsuba.variant import choose_variant
+
+    keys = keys or list(problems.DEMOS)
+    variant = variant or choose_variant().name
+    with publish(out_dir, kind="problems") as (run_dir, write_page), \
+            progress_bar("problems", len(keys)) as advance:
+        demos = problems.build_problems(run_dir, keys, advance)
+        write_page(_problems_html(demos, variant, prefix=f"{run_dir.name}/", back=None))
+    return Path(out_dir) / "index.html", all(d["passed"] for d in demos)

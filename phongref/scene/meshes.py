@@ -499,7 +499,8 @@ def _assemble(raw: _Raw, source: str) -> tuple[Mesh, int]:
     zero = _zero_area(positions, faces)
     removed = int(zero.sum())
     if removed == len(faces):
-        raise MeshError(source, f"the mesh has no faces: {'its only triangle has' if removed == 1 else f'all {removed} triangles have'} zero area")
+        which = "its only triangle has" if removed == 1 else f"all {removed} triangles have"
+        raise MeshError(source, f"the mesh has no faces: {which} zero area")
     faces = faces[~zero]
     polygons = None if raw.polygon is None else polygon_ids(faces, raw.polygon[~zero])
     if vertex_n is not None:
@@ -633,7 +634,8 @@ def _read_obj(data: bytes, source: str) -> _Raw:
             sizes.append(len(parts) - 1)
             face_line.append(start)
     if not sizes:
-        what = "is empty" if not position_line else f"has {_counted(len(position_line), 'vertex')} but no faces"
+        what = ("is empty" if not position_line
+                else f"has {_counted(len(position_line), 'vertex')} but no faces")
         raise MeshError(source, f"the mesh has no faces (the file {what})")
     sizes_a = np.array(sizes, dtype=np.int64)
     _check_triangle_count(source, int((sizes_a - 2).sum()))
@@ -766,7 +768,8 @@ def _read_ply(data: bytes, source: str) -> _Raw:
         raise MeshError(source, f"vertex {bad[0]} {_fmt(positions[bad[0]])} {bad[1]}")
     face = elements.get("face")
     if face is None or not face.get("length"):
-        raise MeshError(source, f"the mesh has no faces (the file has {_counted(n, 'vertex')} but no face element)")
+        raise MeshError(source, f"the mesh has no faces (the file has {_counted(n, 'vertex')} "
+                                "but no face element)")
     m = int(face["length"])
     lists = None
     for name in ("vertex_indices", "vertex_index"):

@@ -1,0 +1,66 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'problem_perspective': Perspective distortion (Foley §16.2.6): a long floor strip receding from the eye, Gouraud-shaded under a light near its far end; interpolated in screen space its intensities slide towards the viewer. -->
+    <integrator type="classic">
+        <rgb name="Ia" value="0.05, 0.05, 0.05" />
+        <rgb name="background" value="0.0, 0.0, 0.0" />
+        <boolean name="shadows" value="false" />
+        <point name="eye" x="0.0" y="1.6" z="9.5" />
+        <vector name="fatt_light_0" x="0.0" y="0.0" z="1.0" />
+        <boolean name="fatt_clamp_light_0" value="false" />
+        <string name="gouraud_meshes" value="object_0" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45.0" />
+        <string name="fov_axis" value="x" />
+        <float name="near_clip" value="1e-05" />
+        <float name="far_clip" value="100000000.0" />
+        <transform name="to_world">
+            <lookat origin="0.0, 1.6, 9.5" target="0.0, 0.0, -1.0" up="0.0, 1.0, 0.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="96" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_floor">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.2" />
+        <float name="kd" value="0.9" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="0.9, 0.8, 0.6" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <emitter type="point" id="light_0">
+        <point name="position" x="0.0" y="0.6" z="-5.4" />
+        <rgb name="intensity" value="6.0, 6.0, 6.0" />
+    </emitter>
+    <shape type="ply" id="object_0">
+        <string name="filename" value="problem_perspective.object_0.ply" />
+        <boolean name="face_normals" value="false" />
+        <bsdf type="classic_phong">
+            <rgb name="ki" value="0.0, 0.0, 0.0" />
+            <float name="ka" value="0.2" />
+            <float name="kd" value="0.9" />
+            <float name="ks" value="0.0" />
+            <float name="n" value="1.0" />
+            <rgb name="Od" value="0.9, 0.8, 0.6" />
+            <rgb name="Os" value="1.0, 1.0, 1.0" />
+            <string name="lobe" value="phong" />
+        </bsdf>
+        <emitter type="area">
+            <texture type="mesh_attribute" name="radiance">
+                <string name="name" value="vertex_color" />
+            </texture>
+        </emitter>
+    </shape>
+</scene>

@@ -308,7 +308,8 @@ def cmd_problems(args: argparse.Namespace) -> int:
     unknown = [d for d in args.demos if d not in DEMOS]
     if unknown:
         raise PhongrefError(f"unknown demo {printable(unknown[0])!r}; choose from {', '.join(DEMOS)}")
-    page, passed = write_problems(args.output, args.demos or None)
+    demos = list(dict.fromkeys(args.demos))  # each once, in the order given
+    page, passed = write_problems(args.output, demos or None)
     print(f"wrote {printable(page)}" + ("" if passed else " (a check FAILS: see the page)"))
     return EXIT_OK if passed else EXIT_FAIL
 
@@ -334,8 +335,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_show(args: argparse.Namespace) -> int:
     """Print a built-in setup's TOML file as it stands (to render it elsewhere).
 
-    A mesh file named relative to the setup is printed as an absolute path,
-    so the TOML works wherever it is saved.
+    A mesh or texture file named relative to the setup is printed as an
+    absolute path, so the TOML works wherever it is saved (on this machine).
     """
     import json
     import re
@@ -347,7 +348,7 @@ def cmd_show(args: argparse.Namespace) -> int:
         name = json.loads(m.group(2))
         return m.group(1) + json.dumps(str((path.parent / name).resolve()), ensure_ascii=False)
 
-    print(re.sub(r'^(file\s*=\s*)("(?:[^"\\]|\\.)*")\s*$', absolute, text, flags=re.M), end="")
+    print(re.sub(r'\b((?:file|bitmap)\s*=\s*)("(?:[^"\\]|\\.)*")', absolute, text), end="")
     return EXIT_OK
 
 

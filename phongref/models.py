@@ -262,7 +262,11 @@ def flat_point(corners: ArrayLike) -> np.ndarray:
     Flat (constant) shading evaluates the model once per polygon (Foley et
     al. §16.2.3) and leaves open where; phongref takes the centroid, with the
     face normal, so the value is the one at the polygon's mean point.
-    ``corners`` is ``(..., 3, 3)``: three vertices per triangle.
+    ``corners`` is ``(..., 3, 3)``: three vertices per triangle (or three uvs,
+    ``(..., 3, 2)``). The sum is multiplied by 1/3 rounded to the array's
+    precision, as Mitsuba (drjit) divides by a constant, so that a centroid
+    exactly on a texture's cell boundary falls on the same side in both.
     """
     c = np.asarray(corners)
-    return (c[..., 0, :] + c[..., 1, :] + c[..., 2, :]) / 3
+    third = c.dtype.type(1 / 3) if np.issubdtype(c.dtype, np.floating) else 1 / 3
+    return (c[..., 0, :] + c[..., 1, :] + c[..., 2, :]) * third

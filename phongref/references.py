@@ -73,17 +73,14 @@ class RefStatus:
 
 
 def _fresh(name: str, variant: str | None) -> tuple[str, dict[str, bytes], np.ndarray]:
-    """A setup's XML, its meshes' PLY files (name → bytes) and its Mitsuba render, made now."""
+    """A setup's XML, the files it refers to (meshes, textures: name → bytes) and its Mitsuba render."""
     from phongref.mitsuba.render import render_mitsuba
     from phongref.mitsuba.translate import translate
-    from phongref.mitsuba.xml import mesh_file_names, ply_bytes, to_xml
+    from phongref.mitsuba.xml import export
 
     scene = setups.load(name)
-    tree = translate(scene)
-    mesh_files = mesh_file_names(name, tree)
-    xml = to_xml(tree, comment=f"phongref setup '{name}': {scene.description}", mesh_files=mesh_files)
-    plys = {file: ply_bytes(tree[key]) for key, file in mesh_files.items()}
-    return xml, plys, render_mitsuba(scene, variant=variant)
+    xml, files = export(name, translate(scene), comment=f"phongref setup '{name}': {scene.description}")
+    return xml, files, render_mitsuba(scene, variant=variant)
 
 
 def _scene_state(path: Path, xml: str, plys: dict[str, bytes]) -> str:

@@ -713,3 +713,22 @@ def test_an_unknown_top_level_key_lists_every_known_one(tmp_path):
         load_scene(path)
     assert info.value.key == "camra"
     assert "depth_cue" in str(info.value) and "camera" in str(info.value)
+
+
+def test_ctrl_c_after_a_mitsuba_render_is_still_a_keyboard_interrupt():
+    # mi.render leaves its own C-level SIGINT handler installed; a Ctrl-C during later numpy work
+    # used to segfault the process (phongref problems, report).
+    script = ("import os, signal, threading\n"
+              "from phongref import setups\n"
+              "from phongref.mitsuba.render import render_mitsuba\n"
+              "from phongref.native import render\n"
+              "s = setups.load('phong')\n"
+              "render_mitsuba(s)\n"
+              "threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
+              "try:\n"
+              "    while True:\n"
+              "        render(s, threads=1)\n"
+              "except KeyboardInterrupt:\n"
+              "    print('interrupted cleanly')\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "interrupted cleanly" in proc.stdout, (proc.returncode, proc.stderr[-2000:])

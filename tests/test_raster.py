@@ -126,7 +126,7 @@ def test_perspective_raster_equals_mitsuba_and_the_ray_caster(name):
 def test_a_mesh_behind_the_eye_is_one_clear_error():
     s = scene_of([{"type": "mesh", "material": "m", "generate": {"kind": "grid", "nx": 1, "ny": 1},
                    "transform": [{"scale": 10.0}, {"rotate": [1.0, 0.0, 0.0], "angle": 90.0}]}])
-    with pytest.raises(PhongrefError, match=r"objects\[0\].*not in front of the camera"):
+    with pytest.raises(PhongrefError, match=r"objects\[0\].*reaches behind the camera"):
         render_samples(s, raster="screen")
 
 
@@ -185,3 +185,25 @@ def test_the_cli_names_every_demo():
     from phongref.report.problems import DEMOS
 
     assert PROBLEM_DEMOS == tuple(DEMOS)
+
+
+def test_a_non_convex_polygon_is_not_filled_in_screen_mode(tmp_path):
+    # An arrow-shaped hexagon: one span per scanline would fill its notch.
+    path = tmp_path / "arrow.obj"
+    path.write_text("v -1 -1 0\nv 0 -0.2 0\nv 1 -1 0\nv 1 1 0\nv 0 0.4 0\nv -1 1 0\nf 1 2 3 4 5 6\n")
+    toml = tmp_path / "s.toml"
+    toml.write_text('[camera]\norigin = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\n'
+                    '[render]\nwidth = 48\nheight = 48\nspp = 1\n[materials.m]\nka = 1.0\n'
+                    '[[objects]]\ntype = "mesh"\nmaterial = "m"\nfile = "arrow.obj"\n')
+    s = load_scene(toml)
+    assert s.objects[0].polygons is not None  # one hexagon
+    screen, ray = render_samples(s, raster="screen"), render_samples(s)
+    assert ((screen.labels[..., 0] >= 0) == (ray.labels[..., 0] >= 0)).all()
+
+
+def test_a_mesh_wholly_behind_the_eye_is_left_out_not_refused():
+    s = scene_of([{"type": "mesh", "material": "m", "generate": {"kind": "grid", "nx": 2, "ny": 2},
+                   "transform": [{"translate": [0.0, 0.0, 9.0]}]},
+                  {"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}])
+    a, b = render_samples(s, raster="screen"), render_samples(s)
+    assert (a.labels[..., 0] == b.labels[..., 0]).all() and (a.labels[..., 0] == 1).any()

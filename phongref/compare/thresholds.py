@@ -143,15 +143,25 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
     "gouraud": {"max_rel": (1.5e-4, "a Gouraud-shaded mesh: Mitsuba's mesh_attribute recomputes the "
                                     "barycentrics from the hit point in float32 (measured up to 9e-5 of "
                                     "the maximum from a float64 evaluation; the native renderer 6e-6)")},
+    # A texture on a mesh is looked up at a uv interpolated with Mitsuba's float32 barycentrics
+    # (Embree's, up to ~6e-5 off where a triangle projects small); the texture's gradient scales that.
+    "textured_mesh": {"max_rel": (1e-4, "a textured mesh: Mitsuba interpolates its uvs with float32 "
+                                        "barycentrics, and the texture's gradient amplifies their error "
+                                        "(measured 1.5e-5 of the maximum on the wood teapot)")},
 }
 
 
 def scene_traits(scene) -> set[str]:
-    """The properties of ``scene`` that :data:`SCENE_OVERRIDES` knows (``"gouraud"``)."""
+    """The properties of ``scene`` that :data:`SCENE_OVERRIDES` knows (``"gouraud"``, ``"textured_mesh"``)."""
     from phongref.scene import MeshObject
 
-    return {"gouraud"} if any(isinstance(o, MeshObject) and o.shading == "gouraud"
-                              for o in scene.objects) else set()
+    meshes = [o for o in scene.objects if isinstance(o, MeshObject)]
+    traits = set()
+    if any(o.shading == "gouraud" for o in meshes):
+        traits.add("gouraud")
+    if any(scene.materials[o.material].textures for o in meshes):
+        traits.add("textured_mesh")
+    return traits
 
 
 #: Share of all samples that may be edge flips (label-aware comparison).
@@ -194,7 +204,9 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
     """
     overrides = dict(OVERRIDES.get(name, {}))
     for trait in sorted(scene_traits(scene)) if scene is not None else ():
-        overrides.update(SCENE_OVERRIDES[trait])
+        for metric, (value, reason) in SCENE_OVERRIDES[trait].items():
+            if metric not in overrides or value > overrides[metric][0]:  # the loosest applies
+                overrides[metric] = (value, reason)
     out = []
     for metric, t in DEFAULTS.items():
         if metric in overrides:

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -42,6 +46,25 @@ def _import_mitsuba():
     return mitsuba
 
 
+@contextmanager
+def _python_sigint() -> Iterator[None]:
+    """Give Python its Ctrl-C handler back after Mitsuba renders.
+
+    ``mi.render`` installs its own C-level SIGINT handler and leaves it
+    installed (Python's ``signal.getsignal`` still reports its own): a Ctrl-C
+    during later pure-Python work then crashed the process (a segfault inside
+    numpy, seen with a native render after a Mitsuba one). Re-installing the
+    handler Python believes in restores the ``KeyboardInterrupt``.
+    """
+    main = threading.current_thread() is threading.main_thread()
+    saved = signal.getsignal(signal.SIGINT) if main else None
+    try:
+        yield
+    finally:
+        if main and saved is not None:
+            signal.signal(signal.SIGINT, saved)
+
+
 def set_variant(variant: str | None = None) -> str:
     """Activate ``variant`` (default: :func:`choose_variant`) with phongref's plugins."""
     from phongref.mitsuba.plugins import register
@@ -78,7 +101,8 @@ def render_mitsuba(scene: Scene, variant: str | None = None, seed: int = 0) -> n
     require_memory(mitsuba_render_bytes(r.width, r.height, r.spp),
                    f"a Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
     ms = load_mitsuba_scene(scene, variant)
-    image = _import_mitsuba().render(ms, seed=seed, spp=scene.render.spp)
+    with _python_sigint():
+        image = _import_mitsuba().render(ms, seed=seed, spp=scene.render.spp)
     return np.array(image, dtype=np.float32)
 
 
@@ -108,6 +132,7 @@ def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int =
     # optimize=False: Mitsuba would merge rectangles sharing a BSDF into one shape,
     # and the labels need each object apart.
     ms = mi.load_dict(to_mitsuba_dict(tree), optimize=False)
-    out = np.array(mi.render(ms, seed=seed, spp=1), dtype=np.float32)
+    with _python_sigint():
+        out = np.array(mi.render(ms, seed=seed, spp=1), dtype=np.float32)
     labels = np.rint(out[..., 3:]).astype(np.int32)
     return SampleImage(np.ascontiguousarray(out[..., :3]), labels, k)

@@ -15,9 +15,18 @@ from typing import Any
 import numpy as np
 
 from phongref.mitsuba.plugins import BSDF_NAME, INTEGRATOR_NAME
-from phongref.scene import DirectionalLight, MeshObject, PointLight, Rectangle, Scene, Sphere
+from phongref.scene import (
+    Bitmap,
+    Checkerboard,
+    DirectionalLight,
+    MeshObject,
+    PointLight,
+    Rectangle,
+    Scene,
+    Sphere,
+)
 
-__all__ = ["Rgb", "Point", "Vector", "LookAt", "Steps", "Ref", "translate", "to_mitsuba_dict",
+__all__ = ["Rgb", "Point", "Vector", "LookAt", "Steps", "Ref", "UvScale", "translate", "to_mitsuba_dict",
            "material_id", "light_id"]
 
 
@@ -49,6 +58,13 @@ class LookAt:
     origin: tuple[float, float, float]
     target: tuple[float, float, float]
     up: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class UvScale:
+    """A texture's ``to_uv``: uv scaled by (su, sv) (``<transform name="to_uv"><scale/>``)."""
+
+    value: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -179,6 +195,26 @@ def _sensor(scene: Scene) -> dict[str, Any]:
     }
 
 
+def _texture(tex) -> dict[str, Any]:
+    """A phongref texture as the Mitsuba texture plugin with the same lookup."""
+    if isinstance(tex, Checkerboard):
+        def value(c):
+            return float(c) if isinstance(c, int | float) else Rgb(_t(c))
+
+        return {"type": "checkerboard", "color0": value(tex.colour0), "color1": value(tex.colour1),
+                "to_uv": UvScale(tex.scale)}
+    assert isinstance(tex, Bitmap)
+    # Mitsuba reads the file itself (sRGB-decoding an 8-bit PNG per texel, as phongref does).
+    return {"type": "bitmap", "filename": tex.path, "filter_type": tex.filter, "wrap_mode": tex.wrap,
+            "to_uv": UvScale(tex.scale)}
+
+
+def _field(value, colour: bool):
+    if isinstance(value, Checkerboard | Bitmap):
+        return _texture(value)
+    return Rgb(_t(value)) if colour else value
+
+
 def translate(scene: Scene) -> dict[str, Any]:
     """The Mitsuba scene tree of ``scene`` (variant-independent, see module doc)."""
     tree: dict[str, Any] = {"type": "scene", "integrator": _integrator(scene),
@@ -186,8 +222,9 @@ def translate(scene: Scene) -> dict[str, Any]:
     for name, mat in scene.materials.items():
         tree[material_id(name)] = {
             "type": BSDF_NAME,
-            "ki": Rgb(_t(mat.ki)), "ka": mat.ka, "kd": mat.kd, "ks": mat.ks, "n": mat.n,
-            "Od": Rgb(_t(mat.Od)), "Os": Rgb(_t(mat.Os)), "lobe": mat.lobe,
+            "ki": _field(mat.ki, True), "ka": _field(mat.ka, False), "kd": _field(mat.kd, False),
+            "ks": _field(mat.ks, False), "n": mat.n,
+            "Od": _field(mat.Od, True), "Os": _field(mat.Os, True), "lobe": mat.lobe,
         }
     for i, light in enumerate(scene.lights):
         if isinstance(light, PointLight):
@@ -248,6 +285,8 @@ def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
             return _single(m)
         if isinstance(value, Ref):
             return {"type": "ref", "id": value.id}
+        if isinstance(value, UvScale):
+            return mi.ScalarTransform3f().scale(list(value.value))
         return value
 
     out = {k: convert(v) for k, v in tree.items() if not isinstance(v, MeshData)}

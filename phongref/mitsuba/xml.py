@@ -9,6 +9,7 @@ no value changes on the way.
 
 from __future__ import annotations
 
+import dataclasses
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
@@ -17,9 +18,9 @@ import numpy as np
 
 from phongref.errors import PhongrefError
 from phongref.image import atomic_path
-from phongref.mitsuba.translate import LookAt, MeshData, Point, Ref, Rgb, Steps, Vector
+from phongref.mitsuba.translate import LookAt, MeshData, Point, Ref, Rgb, Steps, UvScale, Vector
 
-__all__ = ["to_xml", "write_xml"]
+__all__ = ["to_xml", "write_xml", "export"]
 
 # Only what :func:`~phongref.mitsuba.translate.translate` produces: an unknown
 # plugin is an error (below), never a guessed tag.
@@ -28,7 +29,8 @@ _TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
                "sampler": "sampler", "rfilter": "rfilter", "emitter": "emitter"}
 #: Tag of a top-level plugin by its type.
 _TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "sphere": "shape", "rectangle": "shape",
-                "ply": "shape", "classic_phong": "bsdf", "mesh_attribute": "texture"}
+                "ply": "shape", "classic_phong": "bsdf", "mesh_attribute": "texture",
+                "checkerboard": "texture", "bitmap": "texture"}
 
 
 def _num(x: float) -> str:
@@ -56,6 +58,9 @@ def _property(parent: ET.Element, name: str, value: Any) -> None:
         _triple(ET.SubElement(parent, "point", name=name), value.value)
     elif isinstance(value, Vector):
         _triple(ET.SubElement(parent, "vector", name=name), value.value)
+    elif isinstance(value, UvScale):
+        tr = ET.SubElement(parent, "transform", name=name)
+        ET.SubElement(tr, "scale", x=_num(value.value[0]), y=_num(value.value[1]))
     elif isinstance(value, LookAt):
         tr = ET.SubElement(parent, "transform", name=name)
         ET.SubElement(tr, "lookat", origin=_csv(value.origin), target=_csv(value.target), up=_csv(value.up))
@@ -124,14 +129,41 @@ def to_xml(tree: dict[str, Any], comment: str | None = None,
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
+def export(stem: str, tree: dict[str, Any], comment: str | None = None) -> tuple[str, dict[str, bytes]]:
+    """The XML text of a scene exported as ``STEM.xml`` and the files it refers to (name → bytes).
+
+    Each mesh becomes ``STEM.KEY.ply``; each bitmap texture a copy of its
+    file, ``STEM.textureN.EXT``, so the folder holds everything it needs.
+    """
+    mesh_files = mesh_file_names(stem, tree)
+    files = {name: ply_bytes(tree[key]) for key, name in mesh_files.items()}
+    copies: dict[str, str] = {}
+
+    def relocate(value: Any) -> Any:
+        if isinstance(value, MeshData):
+            return dataclasses.replace(value, bsdf=relocate(value.bsdf))
+        if not isinstance(value, dict):
+            return value
+        out = {k: relocate(v) for k, v in value.items()}
+        if out.get("type") == "bitmap":
+            source = str(out["filename"])
+            if source not in copies:
+                copies[source] = f"{stem}.texture{len(copies)}{Path(source).suffix.lower()}"
+                files[copies[source]] = Path(source).read_bytes()
+            out["filename"] = copies[source]
+        return out
+
+    tree = {k: relocate(v) for k, v in tree.items()}
+    return to_xml(tree, comment, mesh_files), files
+
+
 def write_xml(path: str | Path, tree: dict[str, Any], comment: str | None = None) -> None:
-    """Write :func:`to_xml` to ``path`` atomically, each mesh as ``STEM.KEY.ply`` beside it."""
+    """Write the scene to ``path`` atomically, its meshes and textures beside it (:func:`export`)."""
     path = Path(path)
-    mesh_files = mesh_file_names(path.stem, tree)
-    for key, name in mesh_files.items():
+    text, files = export(path.stem, tree, comment)
+    for name, data in files.items():  # first: the XML refers to them
         with atomic_path(path.parent / name) as tmp:
-            tmp.write_bytes(ply_bytes(tree[key]))
-    text = to_xml(tree, comment, mesh_files)
+            tmp.write_bytes(data)
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
 

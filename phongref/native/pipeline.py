@@ -45,7 +45,10 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
     """
     r = scene.render
     origin, d = primary_rays(scene.camera, r.width, r.height, r.strata, rows, cols)
-    idx, hits = geometry.trace(origin, d) if raster is None else raster.trace(origin, d, rows, cols)
+    if raster is None:
+        idx, hits = geometry.trace(origin, d, want_uv=tables.needs_uv)
+    else:
+        idx, hits = raster.trace(origin, d, rows, cols, want_uv=tables.needs_uv)
     count = d.shape[0]
     seen = np.zeros((idx.size, len(scene.lights)), dtype=bool) if labels else None
     if idx.size == count:  # every sample hit something

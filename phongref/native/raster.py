@@ -55,9 +55,6 @@ __all__ = ["INTERPOLATIONS", "Rasterizer", "project"]
 INTERPOLATIONS = ("perspective", "screen")
 
 f32 = np.float32
-#: A vertex must lie at least this far in front of the eye (along the view axis, relative to the
-#: scene's size) to be projected; the rasterizer does not clip polygons at a near plane.
-NEAR = 1e-6
 
 
 def project(scene: Scene, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -206,20 +203,16 @@ class Rasterizer:
         for i in self.meshes:
             obj = scene.objects[i]
             X, Y, iz = project(scene, obj.vertices)
-            behind = ~(iz > 0) | ~np.isfinite(iz)
-            if behind.any():
-                v = int(np.flatnonzero(behind)[0])
-                raise PhongrefError(f"{scene.source}: objects[{i}] ({obj.source}): vertex {v} is not in "
-                                    f"front of the camera; the raster renderer does not clip polygons at "
-                                    f"the eye (use the ray caster, --renderer native)")
-            if interpolation == "screen":
-                offsets, corners = polygon_loops(obj.faces, obj.polygons)
-                first = np.ones(len(obj.faces), bool) if obj.polygons is None else np.concatenate(
-                    [[True], obj.polygons[1:] != obj.polygons[:-1]])
-                tri_start = np.flatnonzero(first).astype(np.int32)
-            else:
-                offsets, corners = polygon_loops(obj.faces, None)
-                tri_start = np.arange(len(obj.faces), dtype=np.int32)
+            # Screen mode scans whole polygons, one span per row: a non-convex one is scanned as
+            # its triangles instead (its notch would be filled).
+            polygons = _convex_polygons(obj) if interpolation == "screen" else None
+            offsets, corners = polygon_loops(obj.faces, polygons)
+            first = np.ones(len(obj.faces), bool) if polygons is None else np.concatenate(
+                [[True], polygons[1:] != polygons[:-1]])
+            tri_start = np.flatnonzero(first).astype(np.int32)
+            keep = _in_front(scene, i, obj, iz, offsets, corners)
+            if not keep.all():  # polygons wholly behind the eye are not seen: leave them out
+                offsets, corners, tri_start = _subset(offsets, corners, tri_start, keep)
             _scan(X, Y, iz, offsets, corners, tri_start, np.int32(i), buf.iz, buf.obj, buf.prim,
                   buf.corners, buf.weights)
         self.buffers = buf
@@ -228,7 +221,8 @@ class Rasterizer:
             [i for i, o in enumerate(scene.objects) if not isinstance(o, MeshObject)], dtype=np.int32)
         self._analytic = Geometry(dataclasses.replace(scene, objects=others)) if others else None
 
-    def trace(self, origin: np.ndarray, d: np.ndarray, rows: slice, cols: slice) -> tuple[np.ndarray, Hits]:
+    def trace(self, origin: np.ndarray, d: np.ndarray, rows: slice, cols: slice, want_uv: bool = False
+              ) -> tuple[np.ndarray, Hits]:
         """The hits of a tile's camera rays (``primary_rays`` order), as :meth:`Geometry.trace` gives them."""
         k = self.scene.render.strata
         nr, nc = rows.stop - rows.start, cols.stop - cols.start
@@ -242,12 +236,12 @@ class Rasterizer:
         t_r = np.full(count, np.inf)
         raster = self._mesh_hits(origin, d, ridx, obj[ridx], buf.prim[gr[ridx], gc[ridx]],
                                  buf.corners[gr[ridx], gc[ridx]], buf.weights[gr[ridx], gc[ridx]],
-                                 buf.iz[gr[ridx], gc[ridx]])
+                                 buf.iz[gr[ridx], gc[ridx]], want_uv)
         if raster is not None:
             t_r[ridx] = raster.t
         if self._analytic is None:
             return ridx, raster if raster is not None else _empty_hits()
-        aidx, ahits = self._analytic.trace(origin, d)
+        aidx, ahits = self._analytic.trace(origin, d, want_uv=want_uv)
         ahits.obj = self._analytic_index[ahits.obj]
         keep_a = ahits.t < t_r[aidx]
         aidx, ahits = aidx[keep_a], ahits.take(np.flatnonzero(keep_a))
@@ -260,7 +254,7 @@ class Rasterizer:
         ridx = ridx[keep_r]
         return _merge(count, aidx, ahits, ridx, raster)
 
-    def _mesh_hits(self, origin, d, idx, obj, prim, corners, weights, iz) -> Hits | None:
+    def _mesh_hits(self, origin, d, idx, obj, prim, corners, weights, iz, want_uv=False) -> Hits | None:
         if idx.size == 0:
             return None
         d = vec_take(d, idx)
@@ -269,6 +263,7 @@ class Rasterizer:
         t = np.empty(idx.size, f32)
         material = self.geometry.material[obj]
         bary = np.zeros((idx.size, 2), f32)
+        uv = np.zeros((idx.size, 2), f32) if want_uv else None
         screen = self.interpolation == "screen"
         for i in np.unique(obj):
             rows = np.flatnonzero(obj == i)
@@ -287,12 +282,70 @@ class Rasterizer:
                 bary[rows] = exact[:, :2]
                 t[rows] = exact[:, 2]
                 ns[rows] = models.phong_normal(mesh.normals[mesh.faces[tri]], bary[rows])
+            if uv is not None and mesh.uvs is not None:
+                if screen:  # uvs interpolated in screen space, as the classic algorithm would
+                    uv[rows] = (mesh.uvs[corners[rows]] * weights[rows].astype(f32)[..., None]).sum(axis=1)
+                else:
+                    uv[rows] = models.barycentric_interpolation(mesh.uvs[mesh.faces[tri]], bary[rows])
         p = origin + d * t[:, None]
         hits = Hits(t=t, p=p, ng=ng, ns=ns, front=dot(ng, d) <= 0, v=-d, material=material, obj=obj,
-                    prim=prim, bary=bary)
+                    prim=prim, bary=bary, uv=uv)
         if screen:
             hits.corners, hits.weights = corners, weights.astype(f32)
         return hits
+
+
+def _in_front(scene: Scene, i: int, obj: MeshObject, iz: np.ndarray, offsets: np.ndarray,
+              corners: np.ndarray) -> np.ndarray:
+    """Which polygons lie wholly in front of the eye; one error if a polygon straddles the eye's plane."""
+    ahead = (iz > 0) & np.isfinite(iz)
+    counts = np.add.reduceat(ahead[corners].astype(np.int64), offsets[:-1])
+    sizes = np.diff(offsets)
+    straddles = (counts > 0) & (counts < sizes)
+    if straddles.any():
+        p = int(np.flatnonzero(straddles)[0])
+        raise PhongrefError(f"{scene.source}: objects[{i}] ({obj.source}): polygon {p} reaches behind the "
+                            f"camera; the raster renderer does not clip polygons at the eye's plane "
+                            f"(use the ray caster, --renderer native)")
+    return counts == sizes
+
+
+def _subset(offsets, corners, tri_start, keep):
+    sizes = np.diff(offsets)[keep]
+    idx = np.concatenate([np.arange(offsets[p], offsets[p + 1]) for p in np.flatnonzero(keep)]) \
+        if keep.any() else np.zeros(0, np.int64)
+    return (np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64), corners[idx].astype(np.int32),
+            tri_start[keep])
+
+
+def _convex_polygons(obj: MeshObject) -> np.ndarray | None:
+    """The mesh's polygon ids with every non-convex (or non-planar-folded) polygon split into its triangles.
+
+    A polygon is kept whole when all its fan triangles face the same way as
+    the first (their normals' dot products positive) and each corner turns
+    the same way about the polygon's normal.
+    """
+    if obj.polygons is None:
+        return None
+    v = obj.vertices.astype(np.float64)
+    f = obj.faces
+    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    ids = obj.polygons
+    normal = np.zeros((ids[-1] + 1, 3))
+    np.add.at(normal, ids, cross)  # Newell-like: the fan's summed area vectors
+    offsets, corners = polygon_loops(f, ids)
+    bad = np.zeros(len(normal), bool)
+    for p in np.flatnonzero(np.diff(offsets) > 3):
+        c = v[corners[offsets[p]:offsets[p + 1]]]
+        e = np.roll(c, -1, axis=0) - c
+        turn = np.cross(e, np.roll(e, -1, axis=0)) @ normal[p]
+        bad[p] = (turn <= 0).any()
+    if not bad.any():
+        return ids
+    split = bad[ids]
+    start = np.ones(len(f), bool)
+    start[1:] = (ids[1:] != ids[:-1]) | split[1:]
+    return (np.cumsum(start) - 1).astype(np.int32)
 
 
 def _empty_hits() -> Hits:

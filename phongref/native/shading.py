@@ -16,7 +16,7 @@ from phongref.models import dot
 from phongref.native.hits import Hits
 from phongref.native.lights import fatt as light_fatt
 from phongref.native.lights import shadow_origins, shadowed
-from phongref.native.materials import ShadingTables, gather
+from phongref.native.materials import ShadingTables, gather, textured
 from phongref.native.shapes import Geometry
 from phongref.scene import DirectionalLight, MeshObject, Scene
 
@@ -42,14 +42,18 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     """
     m = hits.material
     N, V, P = hits.n, hits.v, hits.p
-    Od, Os = gather(tables.Od, m), gather(tables.Os, m)
-    kd, ks, n = gather(tables.kd, m), gather(tables.ks, m), gather(tables.n, m)
-    I = models.ambient(tables.Ia, gather(tables.ka, m), Od)
-    if tables.ki.any():
-        I += models.emission(gather(tables.ki, m))
+
+    def field(name: str):  # a material field per hit, its textures looked up at the hit's uv
+        return textured(tables, name, gather(getattr(tables, name), m), m, hits.uv)
+
+    Od, Os = field("Od"), field("Os")
+    kd, ks, n = field("kd"), field("ks"), gather(tables.n, m)
+    I = models.ambient(tables.Ia, field("ka"), Od)
+    if tables.has("ki"):
+        I += models.emission(field("ki"))
     blinn = gather(tables.blinn, m)
     any_blinn, all_blinn = bool(blinn.any()), bool(blinn.all())
-    specular = bool(tables.ks.any())
+    specular = tables.has("ks")
     N_dot_V = dot(N, V).astype(np.float64) if specular else None
     shadows = scene.render.shadows and geometry is not None
     for j, light in enumerate(scene.lights):
@@ -129,9 +133,13 @@ def evaluation_points(geometry: Geometry, i: int, eye: np.ndarray) -> Hits:
     # The eye exactly at a vertex: V is undefined there; take the normal (the point is not in view).
     v = np.where((length > 0)[:, None], to_eye / np.maximum(length, f32(1e-30))[:, None], n)
     count = p.shape[0]
+    uv = None
+    if mesh.uvs is not None:  # textures are looked up at the evaluation point too
+        uv = models.flat_point(mesh.uvs[mesh.faces]) if mesh.shading == "flat" else mesh.uvs
+        uv = np.ascontiguousarray(uv, dtype=f32)
     return Hits(t=np.zeros(count, f32), p=p, ng=n, ns=n, front=dot(n, v) >= 0, v=v,
                 material=np.full(count, geometry.material[i], np.int32), obj=np.full(count, i, np.int32),
-                prim=prim)
+                prim=prim, uv=uv)
 
 
 def bake_meshes(scene: Scene, tables: ShadingTables, geometry: Geometry) -> dict[int, np.ndarray]:

@@ -93,6 +93,7 @@ class _MeshPrep:
     faces: np.ndarray
     vertices: np.ndarray  # (V, 3) float32
     shading: str  # "flat" | "gouraud" | "phong"
+    uvs: np.ndarray | None = None  # (V, 2) float32
 
     @classmethod
     def of(cls, mesh: MeshObject) -> _MeshPrep:
@@ -103,7 +104,7 @@ class _MeshPrep:
         cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
         face_normals = (cross / np.linalg.norm(cross, axis=1, keepdims=True)).astype(f32)
         return cls(build_bvh(mesh.vertices, mesh.faces), face_normals, mesh.normals, f,
-                   np.asarray(mesh.vertices, f32), mesh.shading)
+                   np.asarray(mesh.vertices, f32), mesh.shading, mesh.uvs)
 
     def shading_normals(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Phong's interpolated normal ``normalize(Σ b_i·n_i)`` (as Mitsuba forms it), ``(n, 3)``."""
@@ -215,7 +216,8 @@ class Geometry:
             if uv is not None and sel.any():
                 xy = local.get(i)
                 uv[sel] = self._uv(i, p[sel], None if xy is None or isinstance(obj, MeshObject)
-                                   else (xy[0][idx][sel], xy[1][idx][sel]), prim[sel], bary)
+                                   else (xy[0][idx][sel], xy[1][idx][sel]), prim[sel],
+                                   None if bary is None else bary[sel])
         if any(isinstance(obj, Sphere) for obj in self.objects):
             # Sphere normals are p - centre; the others are unit already (renormalising costs less
             # than selecting the sphere hits).
@@ -237,9 +239,7 @@ class Geometry:
         if isinstance(obj, MeshObject):
             if obj.uvs is None:
                 return np.zeros((p.shape[0], 2), dtype=f32)
-            corners = obj.uvs[obj.faces[prim]]  # (n, 3, 2)
-            b1, b2 = bary[:, 0][..., None], bary[:, 1][..., None]
-            return (1 - b1 - b2) * corners[:, 0] + b1 * corners[:, 1] + b2 * corners[:, 2]
+            return models.barycentric_interpolation(obj.uvs[obj.faces[prim]], bary)
         if isinstance(obj, Sphere):
             center, radius = self._prep[i]
             q = (p - center) / radius

@@ -167,7 +167,7 @@ def _light_at(scene: Scene, angle: float) -> Scene:
 
 def highlights() -> Demo:
     """The highlight inside a face: Gouraud misses it, and it pops as the light moves past vertices."""
-    base = setups.load("problem_highlight").with_render(width=64, height=64, spp=4)
+    base = setups.load("problem_highlights").with_render(width=64, height=64, spp=4)
     phong = _mesh(base, shading="phong")
     analytic = Sphere(center=(0.0, 0.0, 0.0), radius=1.0, material="plastic")
     sphere = dataclasses.replace(base, objects=(analytic,))
@@ -180,11 +180,9 @@ def highlights() -> Demo:
             if label == "Gouraud" and float(a) in HIGHLIGHT_FRAMES:
                 frames.append((f"Gouraud, light at {a:+.0f}°", image))
     g, p, t = (np.array(peaks[k]) for k in ("Gouraud", "Phong", "analytic sphere"))
-    full = setups.load("problem_highlight")
+    full = setups.load("problem_highlights")
     still_g, still_p = _render(full), _render(_mesh(full, shading="phong"))
     worst = float(np.max(t - g))
-    pop = float(np.max(np.abs(np.diff(g))))
-    smooth = float(np.max(np.abs(np.diff(t))))
 
     def plot(axes):
         ax = axes[0]
@@ -198,21 +196,22 @@ def highlights() -> Demo:
         "highlights", "Lost and smeared highlights",
         "A highlight smaller than a facet and centred inside it is missed by Gouraud shading: the model is "
         "evaluated only at the vertices, none of which sees the highlight's peak, and what reaches them is "
-        "smeared over their facets. As the light moves, the highlight vanishes between vertices and pops up "
-        "when it passes one (Foley §16.2.4). Phong shading evaluates the model at every sample and follows "
-        "the analytic sphere.",
+        "smeared over their facets. As the light moves, the highlight vanishes between vertices and comes "
+        "back only as it nears the next one (Foley §16.2.4): the Gouraud peak swings over a wide range "
+        "while the analytic sphere's barely changes. Phong shading evaluates the model at every sample and "
+        "follows the analytic sphere.",
         images=[("Gouraud", still_g), ("Phong", still_p), ("Mitsuba, Gouraud", _mitsuba(full))] + frames,
         plot=plot,
         numbers=[("largest loss of the peak, Gouraud against the analytic sphere",
                   f"{worst:.3f} (of a peak of {t.max():.3f})"),
-                 ("largest change of the Gouraud peak between frames 1° apart", f"{pop:.3f}"),
-                 ("the same, analytic sphere", f"{smooth:.3f}"),
+                 ("range of the Gouraud peak over the sweep", f"{g.min():.3f} – {g.max():.3f}"),
+                 ("the same, analytic sphere", f"{t.min():.3f} – {t.max():.3f}"),
                  ("largest difference, Phong against the analytic sphere",
                   f"{float(np.max(np.abs(t - p))):.3f}")],
         checks=[("Gouraud loses the highlight", worst > 0.1, f"{worst:.3f}"),
                 ("Phong keeps it within 0.1", float(np.max(np.abs(t - p))) < 0.1,
                  f"{float(np.max(np.abs(t - p))):.3f}"),
-                _agrees_with_mitsuba("problem_highlight", full)])
+                _agrees_with_mitsuba("problem_highlights", full)])
 
 
 # --------------------------------------------------------------------------- 3. silhouette
@@ -375,17 +374,26 @@ def orientation() -> Demo:
 # --------------------------------------------------------------------------- 6. T-junction
 
 
-def _edge_jump(image: np.ndarray, scene: Scene) -> float:
-    """The largest jump of luminance across the edge x = 1 (the T-junction's), linearly extrapolated."""
+def _edge_position(scene: Scene) -> float:
+    """Where the T-junction's edge x = 1 crosses the image, in pixel columns."""
     from phongref.native.raster import project
 
-    X, _, _ = project(scene, np.array([[1.0, 0.5, 0.0], [1.0, 1.5, 0.0]]))
-    k = scene.render.strata
-    col = int(round(X[0] / k))  # the pixel column where the edge lies (x = 1 is the image centre)
+    X, _, _ = project(scene, np.array([[1.0, 1.0, 0.0]]))
+    return float(X[0] / scene.render.strata)
+
+
+def _edge_jump(image: np.ndarray, scene: Scene) -> float:
+    """The largest jump of luminance across the edge x = 1, each side extrapolated to it linearly.
+
+    The pixel the edge crosses is left out; two whole pixels on each side give
+    each side's value and slope at the edge.
+    """
+    x = _edge_position(scene)
+    e = int(math.floor(x))
     y = luminance(image)
-    left = 2 * y[:, col - 2] - y[:, col - 3]
-    right = 2 * y[:, col + 1] - y[:, col + 2]
-    lit = y[:, col - 3] > 0
+    left = y[:, e - 1] + (y[:, e - 1] - y[:, e - 2]) * (x - (e - 0.5))
+    right = y[:, e + 1] - (y[:, e + 2] - y[:, e + 1]) * ((e + 1.5) - x)
+    lit = y[:, e - 2] > 0
     return float(np.abs(left - right)[lit].max())
 
 
@@ -404,10 +412,10 @@ def t_junction() -> Demo:
 
     def plot(axes):
         ax = axes[0]
-        col = broken.shape[1] // 2
+        col = int(math.floor(_edge_position(s)))
         rows = np.arange(broken.shape[0])
         ax.plot(rows, luminance(broken[:, col - 1]), "-", label="T-junction, left of the edge")
-        ax.plot(rows, luminance(broken[:, col]), "--", label="T-junction, right of the edge")
+        ax.plot(rows, luminance(broken[:, col + 1]), "--", label="T-junction, right of the edge")
         ax.plot(rows, luminance(mended[:, col - 1]), ":", label="vertex shared, left")
         ax.set_xlabel("row")
         ax.set_ylabel("luminance")

@@ -59,6 +59,9 @@ FOLDER_MARKER = ".phongref"
 RUN_MARKER = ".phongref-run"
 LOCK_FILE = ".phongref.lock"
 PAGE_KINDS = ("report", "gallery", "check", "problems")
+#: How messages name each kind of page.
+_KIND_NAMES = {"report": "report", "gallery": "gallery", "check": "check page",
+               "problems": "problems page"}
 
 
 def _require_folder(path: Path) -> None:
@@ -219,8 +222,8 @@ def _claim(out: Path, page: str, kind: str, write: bool = True) -> None:
             if write:
                 _write_json(marker, _folder_marker(kind, page, None))
             return
-        raise PhongrefError(f"{out}: holds a phongref {held}, not a {kind}; not replacing it: "
-                            "choose another -o folder")
+        raise PhongrefError(f"{out}: holds a phongref {_KIND_NAMES.get(held, held)}, not a "
+                            f"{_KIND_NAMES.get(kind, kind)}; not replacing it: choose another -o folder")
 
 
 def _folder_marker(kind: str, page: str, current: str | None) -> dict:

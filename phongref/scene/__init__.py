@@ -18,7 +18,9 @@ from phongref.scene.model import (
     RGB,
     SHADING_MODES,
     Attenuation,
+    Bitmap,
     Camera,
+    Checkerboard,
     DepthCue,
     DirectionalLight,
     Light,
@@ -30,7 +32,9 @@ from phongref.scene.model import (
     RenderSettings,
     Scene,
     Sphere,
+    Texture,
     Vec3,
+    is_texture,
 )
 from phongref.scene.parse import MAX_FILE_BYTES, TOP_LEVEL_KEYS, load_scene, parse_scene, tomllib
 
@@ -39,5 +43,6 @@ __all__ = [
     "MAX_COORD", "MAX_EXPONENT", "MAX_RADIANCE", "MAX_SIZE", "MAX_SPP", "MIN_LENGTH", "Material",
     "OBJECT_TYPES", "Object", "PointLight", "RESERVED_OBJECT_TYPES", "RGB", "Rectangle",
     "RenderSettings", "Scene", "Sphere", "Vec3", "MAX_FILE_BYTES", "TOP_LEVEL_KEYS", "load_scene",
-    "parse_scene", "tomllib", "MeshObject", "SHADING_MODES",
+    "parse_scene", "tomllib", "MeshObject", "SHADING_MODES", "Checkerboard", "Bitmap", "Texture",
+    "is_texture",
 ]

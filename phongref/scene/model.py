@@ -29,6 +29,10 @@ __all__ = [
     "Light",
     "DepthCue",
     "Material",
+    "Checkerboard",
+    "Bitmap",
+    "Texture",
+    "is_texture",
     "Sphere",
     "Rectangle",
     "MeshObject",
@@ -159,18 +163,80 @@ class DepthCue:
 
 
 @dataclass(frozen=True)
+class Checkerboard:
+    """Mitsuba's ``checkerboard`` texture over an object's uv.
+
+    With ``(u', v') = (u·scale[0], v·scale[1])``: ``colour0`` where
+    ``frac(u') > ½`` equals ``frac(v') > ½``, else ``colour1``. Colours are RGB
+    triples, or numbers for a scalar coefficient (ka, kd, ks).
+    """
+
+    colour0: RGB | float
+    colour1: RGB | float
+    scale: tuple[float, float] = (1.0, 1.0)
+    type: Literal["checkerboard"] = "checkerboard"
+
+
+@dataclass(frozen=True, eq=False)
+class Bitmap:
+    """Mitsuba's ``bitmap`` texture: an image over an object's uv, with Mitsuba's lookup.
+
+    ``data`` is ``(H, W, 3)`` float32 linear RGB, row 0 at v = 0 (no flip):
+    an 8-bit PNG decoded from sRGB per texel, an EXR as stored. At
+    ``(u', v') = (u·scale[0], v·scale[1])``: ``bilinear`` interpolates at
+    ``(u'·W − ½, v'·H − ½)``, ``nearest`` takes texel ``floor(u'·W), floor(v'·H)``;
+    ``wrap`` is ``repeat``, ``clamp`` or ``mirror``. A scalar coefficient
+    reads the texel's luminance (0.212671, 0.715160, 0.072169).
+    """
+
+    path: str
+    data: np.ndarray
+    filter: Literal["bilinear", "nearest"] = "bilinear"
+    wrap: Literal["repeat", "clamp", "mirror"] = "repeat"
+    scale: tuple[float, float] = (1.0, 1.0)
+    type: Literal["bitmap"] = "bitmap"
+
+    def __eq__(self, other: object) -> bool:
+        """The same lookup of the same texels (the path may be spelled differently)."""
+        if not isinstance(other, Bitmap):
+            return NotImplemented
+        return ((self.filter, self.wrap, self.scale) == (other.filter, other.wrap, other.scale)
+                and self.data.shape == other.data.shape and bool(np.array_equal(self.data, other.data)))
+
+    __hash__ = None  # type: ignore[assignment]  # holds an array
+
+
+Texture = Checkerboard | Bitmap
+
+
+def is_texture(value: object) -> bool:
+    """Whether a material field holds a texture rather than a constant."""
+    return isinstance(value, Checkerboard | Bitmap)
+
+
+@dataclass(frozen=True)
 class Material:
     """Coefficients of the local model (Foley et al. eq. 16.15 plus emission)."""
 
     name: str
-    ki: RGB = (0.0, 0.0, 0.0)
-    ka: float = 0.0
-    kd: float = 0.0
-    ks: float = 0.0
+    ki: RGB | Texture = (0.0, 0.0, 0.0)
+    ka: float | Texture = 0.0
+    kd: float | Texture = 0.0
+    ks: float | Texture = 0.0
     n: float = 1.0
-    Od: RGB = (1.0, 1.0, 1.0)
-    Os: RGB = (1.0, 1.0, 1.0)
+    Od: RGB | Texture = (1.0, 1.0, 1.0)
+    Os: RGB | Texture = (1.0, 1.0, 1.0)
     lobe: Literal["phong", "blinn"] = "phong"
+
+    #: The fields that may hold a texture: colours, then scalars.
+    TEXTURABLE_COLOURS = ("ki", "Od", "Os")
+    TEXTURABLE_SCALARS = ("ka", "kd", "ks")
+
+    @property
+    def textures(self) -> dict[str, Texture]:
+        """The fields of this material that hold a texture."""
+        return {f: getattr(self, f) for f in self.TEXTURABLE_COLOURS + self.TEXTURABLE_SCALARS
+                if is_texture(getattr(self, f))}
 
 
 @dataclass(frozen=True)

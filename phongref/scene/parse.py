@@ -21,7 +21,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from phongref.errors import SceneError
+from phongref.errors import PhongrefError, SceneError
 from phongref.scene.model import (
     LOBES,
     MAX_ATTENUATION,
@@ -36,7 +36,9 @@ from phongref.scene.model import (
     RGB,
     SHADING_MODES,
     Attenuation,
+    Bitmap,
     Camera,
+    Checkerboard,
     DepthCue,
     DirectionalLight,
     Light,
@@ -295,16 +297,77 @@ def _parse_depth_cue(t: _Table) -> DepthCue:
     return cue
 
 
+TEXTURE_KINDS = ("checkerboard", "bitmap")
+TEXTURE_FILTERS = ("bilinear", "nearest")
+TEXTURE_WRAPS = ("repeat", "clamp", "mirror")
+
+
+def _parse_texture(t: _Table, key: str, scalar: bool):
+    """A texture in place of a constant: ``{ checkerboard = {…} }`` or ``{ bitmap = "file", … }``."""
+    tex = t.table(key)
+    kinds = [k for k in TEXTURE_KINDS if tex.has(k)]
+    if len(kinds) != 1:
+        raise tex.error(None, f"a texture must hold exactly one of {', '.join(TEXTURE_KINDS)}"
+                        + (f" (got {', '.join(map(repr, tex.data))})" if tex.data else ""))
+
+    def scale_of(table: _Table):
+        value = table.raw("scale", [1.0, 1.0])
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            value = [value, value]
+        if not isinstance(value, list) or len(value) != 2:
+            raise table.error("scale", f"must be an array of 2 numbers (u, v), got {_type_name(value)}")
+        out = tuple(_check_number(v, table, f"scale[{i}]", None, True, MAX_COORD)
+                    for i, v in enumerate(value))
+        for i, v in enumerate(out):
+            if v < MIN_LENGTH:
+                raise table.error(f"scale[{i}]", f"must be >= {MIN_LENGTH:g}, got {v:g}")
+        return out
+
+    if kinds[0] == "checkerboard":
+        sub = tex.table("checkerboard")
+        if scalar:
+            c0 = sub.number("colour0", 0.4, maximum=MAX_RADIANCE)
+            c1 = sub.number("colour1", 0.2, maximum=MAX_RADIANCE)
+        else:
+            c0, c1 = sub.rgb("colour0", [0.4, 0.4, 0.4]), sub.rgb("colour1", [0.2, 0.2, 0.2])
+        out = Checkerboard(c0, c1, scale_of(sub))
+        sub.finish()
+    else:
+        from phongref.scene.textures import load_texture
+
+        name = tex.string("bitmap")
+        base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
+        path = Path(name) if Path(name).is_absolute() else base / name
+        filter_ = tex.string("filter", "bilinear", choices=TEXTURE_FILTERS)
+        wrap = tex.string("wrap", "repeat", choices=TEXTURE_WRAPS)
+        scale = scale_of(tex)
+        try:
+            data = load_texture(path)
+        except PhongrefError as exc:
+            raise tex.error("bitmap", str(exc)) from None
+        out = Bitmap(str(path), data, filter_, wrap, scale)  # type: ignore[arg-type]
+    tex.finish()
+    return out
+
+
 def _parse_material(name: str, t: _Table) -> Material:
+    def colour(key: str, default):
+        return _parse_texture(t, key, False) if isinstance(t.data.get(key), dict) else t.rgb(key, default)
+
+    def scalar(key: str):
+        if isinstance(t.data.get(key), dict):
+            return _parse_texture(t, key, True)
+        return t.number(key, 0.0, maximum=MAX_RADIANCE)
+
     mat = Material(
         name=name,
-        ki=t.rgb("ki", [0.0, 0.0, 0.0]),
-        ka=t.number("ka", 0.0, maximum=MAX_RADIANCE),
-        kd=t.number("kd", 0.0, maximum=MAX_RADIANCE),
-        ks=t.number("ks", 0.0, maximum=MAX_RADIANCE),
+        ki=colour("ki", [0.0, 0.0, 0.0]),
+        ka=scalar("ka"),
+        kd=scalar("kd"),
+        ks=scalar("ks"),
         n=t.number("n", 1.0, minimum=None, positive=True, maximum=MAX_EXPONENT),
-        Od=t.rgb("Od", [1.0, 1.0, 1.0]),
-        Os=t.rgb("Os", [1.0, 1.0, 1.0]),
+        Od=colour("Od", [1.0, 1.0, 1.0]),
+        Os=colour("Os", [1.0, 1.0, 1.0]),
         lobe=t.string("lobe", "phong", choices=LOBES),  # type: ignore[arg-type]
     )
     t.finish()
@@ -462,6 +525,12 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
     objects = tuple(_parse_object(t, materials) for t in top.tables("objects"))
     if not objects:
         raise top.error("objects", "a scene needs at least one object")
+    for i, obj in enumerate(objects):
+        textured = materials[obj.material].textures
+        if textured and isinstance(obj, MeshObject) and obj.uvs is None:
+            raise SceneError(source, f"objects[{i}].material",
+                             f"material {obj.material!r} has textures ({', '.join(textured)}), but the mesh "
+                             f"{obj.source} has no uvs to look them up with")
     top.finish()
     return Scene(render=render, camera=camera, ambient=ambient, lights=lights,
                  depth_cue=depth_cue, materials=materials, objects=objects,

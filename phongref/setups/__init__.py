@@ -18,8 +18,9 @@ _ORDER = (
     "mesh_sphere_16x12_flat", "mesh_sphere_16x12_gouraud", "mesh_sphere_16x12",
     "mesh_sphere_64x48_flat", "mesh_sphere_64x48_gouraud", "mesh_sphere_64x48",
     "teapot_flat", "teapot_gouraud", "teapot", "mesh_shadows",
-    "problem_mach_bands", "problem_highlight", "problem_silhouette", "problem_perspective",
+    "problem_mach_bands", "problem_highlights", "problem_silhouette", "problem_perspective",
     "problem_orientation", "problem_t_junction", "problem_vertex_normals",
+    "texture_checkerboard", "texture_teapot",
 )
 
 

@@ -41,7 +41,7 @@
         <string name="lobe" value="phong" />
     </bsdf>
     <emitter type="point" id="light_0">
-        <point name="position" x="1.2" y="1.2" z="0.6" />
+        <point name="position" x="1.0" y="1.0" z="0.5" />
         <rgb name="intensity" value="1.0, 1.0, 1.0" />
     </emitter>
     <shape type="ply" id="object_0">

@@ -5,7 +5,7 @@
         <rgb name="Ia" value="0.0, 0.0, 0.0" />
         <rgb name="background" value="0.0, 0.0, 0.0" />
         <boolean name="shadows" value="false" />
-        <point name="eye" x="1.0" y="1.0" z="3.0" />
+        <point name="eye" x="1.0123" y="0.9871" z="3.0" />
         <vector name="fatt_light_0" x="0.0" y="0.0" z="1.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
         <string name="gouraud_meshes" value="object_0" />
@@ -16,7 +16,7 @@
         <float name="near_clip" value="1e-05" />
         <float name="far_clip" value="100000000.0" />
         <transform name="to_world">
-            <lookat origin="1.0, 1.0, 3.0" target="1.0, 1.0, 0.0" up="0.0, 1.0, 0.0" />
+            <lookat origin="1.0123, 0.9871, 3.0" target="1.0123, 0.9871, 0.0" up="0.0, 1.0, 0.0" />
         </transform>
         <film type="hdrfilm">
             <integer name="width" value="128" />

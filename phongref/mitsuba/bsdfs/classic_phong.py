@@ -18,6 +18,21 @@ def define() -> type:
     import drjit as dr
     import mitsuba as mi
 
+    def _param(props, name: str, default: float, colour: bool):
+        """A constant (Color3f or Float) or, where the scene gave one, a texture."""
+        value = props.get(name, None)
+        if isinstance(value, mi.Texture):
+            return value
+        if colour:
+            return _colour(props, name, default)
+        return mi.Float(default if value is None else value)
+
+    def _eval3(p, si, active):
+        return p.eval(si, active) if isinstance(p, mi.Texture) else p
+
+    def _eval1(p, si, active):
+        return mi.luminance(p.eval(si, active)) if isinstance(p, mi.Texture) else p
+
     class ClassicPhongBSDF(mi.BSDF):
         """Foley's Phong (or Blinn) reflection, ``kd·Od·cos θ_o + ks·Os·(R·V)^n``.
 
@@ -27,17 +42,21 @@ def define() -> type:
         seen from behind, the frame is mirrored so N faces the viewer, like the
         native renderer. ``ki``, ``ka`` and ``Od`` are exposed as attributes for
         the ``classic`` integrator's emission and ambient terms.
+
+        ``ki``, ``Od``, ``Os`` (colours) and ``ka``, ``kd``, ``ks`` (numbers) may be
+        textures, evaluated at ``si.uv``; a number read from a texture is the
+        luminance of its colour (``mi.luminance``).
         """
 
         def __init__(self, props: mi.Properties) -> None:
             mi.BSDF.__init__(self, props)
-            self.ki = _colour(props, "ki", 0.0)
-            self.ka = mi.Float(props.get("ka", 0.0))
-            self.kd = mi.Float(props.get("kd", 0.0))
-            self.ks = mi.Float(props.get("ks", 0.0))
+            self.ki = _param(props, "ki", 0.0, colour=True)
+            self.ka = _param(props, "ka", 0.0, colour=False)
+            self.kd = _param(props, "kd", 0.0, colour=False)
+            self.ks = _param(props, "ks", 0.0, colour=False)
             self.n = mi.Float(props.get("n", 1.0))
-            self.Od = _colour(props, "Od", 1.0)
-            self.Os = _colour(props, "Os", 1.0)
+            self.Od = _param(props, "Od", 1.0, colour=True)
+            self.Os = _param(props, "Os", 1.0, colour=True)
             self.lobe = props.get("lobe", "phong")
             if self.lobe not in ("phong", "blinn"):
                 raise ValueError(f"classic_phong: lobe must be 'phong' or 'blinn', got {self.lobe!r}")
@@ -59,7 +78,8 @@ def define() -> type:
             else:
                 cos_lobe = mi.Frame3f.cos_theta(dr.normalize(wi + wo))
             lobe = dr.power(dr.maximum(cos_lobe, 0.0), self.n)
-            value = self.kd * self.Od * N_dot_L + self.ks * self.Os * lobe
+            value = (_eval1(self.kd, si, active) * _eval3(self.Od, si, active) * N_dot_L
+                     + _eval1(self.ks, si, active) * _eval3(self.Os, si, active) * lobe)
             return dr.select(active & (N_dot_L > 0), value, 0.0)
 
         def sample(self, ctx, si, sample1, sample2, active=True):
@@ -80,14 +100,14 @@ def define() -> type:
 
         def eval_attribute_1(self, name, si, active=True):
             if name == "ka":
-                return mi.Float(self.ka)
+                return mi.Float(_eval1(self.ka, si, active))
             return mi.Float(0.0)
 
         def eval_attribute_3(self, name, si, active=True):
             if name == "ki":
-                return mi.Color3f(self.ki)
+                return mi.Color3f(_eval3(self.ki, si, active))
             if name == "Od":
-                return mi.Color3f(self.Od)
+                return mi.Color3f(_eval3(self.Od, si, active))
             return mi.Color3f(0.0)
 
         def to_string(self):

@@ -216,15 +216,23 @@ def define() -> type:
                 si = dr.zeros(mi.SurfaceInteraction3f, dr.width(index))
             else:
                 si = dr.zeros(mi.SurfaceInteraction3f)
+            textured = mesh.has_vertex_texcoords()
             if mode == "flat":
                 face = mesh.face_indices(index)
+                # Times 1/3 (not / 3): the same in every variant, and as the native renderer forms it.
+                third = 1.0 / 3.0
                 p = (mesh.vertex_position(face[0]) + mesh.vertex_position(face[1])
-                     + mesh.vertex_position(face[2])) / 3.0
+                     + mesh.vertex_position(face[2])) * third
                 n = mesh.face_normal(index)
                 si.prim_index = index
+                if textured:  # the centroid's uv, for textures
+                    si.uv = (mesh.vertex_texcoord(face[0]) + mesh.vertex_texcoord(face[1])
+                             + mesh.vertex_texcoord(face[2])) * third
             else:
                 p = mesh.vertex_position(index)
                 n = dr.normalize(mesh.vertex_normal(index))
+                if textured:
+                    si.uv = mesh.vertex_texcoord(index)
             si.p, si.n, si.t = p, n, 0.0
             si.sh_frame = mi.Frame3f(n)
             si.wi = si.to_local(dr.normalize(self.eye - p))

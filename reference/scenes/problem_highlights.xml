@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="utf-8"?>
 <scene version="3.0.0">
-    <!-- phongref setup 'problem_highlight': Lost and smeared highlights (Foley §16.2.4): a 320-triangle icosphere, Gouraud-shaded, with a highlight that falls inside a face: the vertices miss it. -->
+    <!-- phongref setup 'problem_highlights': Lost and smeared highlights (Foley §16.2.4): a 320-triangle icosphere, Gouraud-shaded, with a highlight that falls inside a face: the vertices miss it. -->
     <integrator type="classic">
         <rgb name="Ia" value="0.2, 0.2, 0.2" />
         <rgb name="background" value="0.0, 0.0, 0.0" />
@@ -45,7 +45,7 @@
         <rgb name="intensity" value="1.0, 1.0, 1.0" />
     </emitter>
     <shape type="ply" id="object_0">
-        <string name="filename" value="problem_highlight.object_0.ply" />
+        <string name="filename" value="problem_highlights.object_0.ply" />
         <boolean name="face_normals" value="false" />
         <bsdf type="classic_phong">
             <rgb name="ki" value="0.0, 0.0, 0.0" />

@@ -1,0 +1,67 @@
+"""Texture lookups at the hits' uv, with Mitsuba's conventions (checkerboard, bitmap).
+
+Both renderers see the same values: the cell parity of Mitsuba's
+``checkerboard``, and its ``bitmap``'s texel centres (bilinear at
+``(u'·W − ½, v'·H − ½)``, nearest at ``floor(u'·W)``), wrap modes and no v
+flip, on texels already decoded to linear (:mod:`phongref.scene.textures`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from phongref.scene import Bitmap, Checkerboard, Texture
+
+__all__ = ["LUMINANCE", "evaluate", "evaluate_scalar"]
+
+f32 = np.float32
+#: Mitsuba's luminance weights (a scalar coefficient read from an RGB texture).
+LUMINANCE = np.array([0.212671, 0.715160, 0.072169])
+
+
+def _wrap(i: np.ndarray, n: int, mode: str) -> np.ndarray:
+    if mode == "repeat":
+        return np.mod(i, n)
+    if mode == "clamp":
+        return np.clip(i, 0, n - 1)
+    i = np.mod(i, 2 * n)  # mirror: …, 1, 0 | 0, 1, …, n−1 | n−1, …
+    return np.where(i >= n, 2 * n - 1 - i, i)
+
+
+def _bitmap(tex: Bitmap, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    h, w = tex.data.shape[:2]
+    data = tex.data
+    if tex.filter == "nearest":
+        x = _wrap(np.floor(u * f32(w)).astype(np.int64), w, tex.wrap)
+        y = _wrap(np.floor(v * f32(h)).astype(np.int64), h, tex.wrap)
+        return data[y, x]
+    x, y = u * f32(w) - f32(0.5), v * f32(h) - f32(0.5)
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0).astype(np.float64)[:, None], (y - y0).astype(np.float64)[:, None]
+    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+    xa, xb = _wrap(x0, w, tex.wrap), _wrap(x0 + 1, w, tex.wrap)
+    ya, yb = _wrap(y0, h, tex.wrap), _wrap(y0 + 1, h, tex.wrap)
+    top = (1 - fx) * data[ya, xa] + fx * data[ya, xb]
+    bottom = (1 - fx) * data[yb, xa] + fx * data[yb, xb]
+    return (1 - fy) * top + fy * bottom
+
+
+def evaluate(tex: Texture, uv: np.ndarray) -> np.ndarray:
+    """The texture's RGB at each uv, ``(N, 2)`` → ``(N, 3)`` float32."""
+    # In float32, as Mitsuba applies to_uv and finds the cell: a uv exactly on a cell or texel
+    # boundary (a uv sphere's vertices are) then falls on the same side in both renderers.
+    u = uv[:, 0].astype(f32) * f32(tex.scale[0])
+    v = uv[:, 1].astype(f32) * f32(tex.scale[1])
+    if isinstance(tex, Checkerboard):
+        c0 = np.broadcast_to(np.asarray(tex.colour0, np.float64), (3,))
+        c1 = np.broadcast_to(np.asarray(tex.colour1, np.float64), (3,))
+        first = (u - np.floor(u) > 0.5) == (v - np.floor(v) > 0.5)
+        out = np.where(first[:, None], c0, c1)
+    else:
+        out = _bitmap(tex, u, v)
+    return np.ascontiguousarray(out, dtype=f32)
+
+
+def evaluate_scalar(tex: Texture, uv: np.ndarray) -> np.ndarray:
+    """A scalar coefficient from a texture: the luminance of its RGB (Mitsuba's weights), ``(N,)``."""
+    return (evaluate(tex, uv).astype(np.float64) @ LUMINANCE).astype(f32)

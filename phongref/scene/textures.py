@@ -1,0 +1,71 @@
+"""Texture images for bitmap textures: read as Mitsuba reads them.
+
+An 8-bit PNG (grey, grey + alpha, RGB or RGBA) is decoded from sRGB per
+texel to linear values — before any interpolation, as Mitsuba's ``bitmap``
+does unless ``raw`` — and an OpenEXR image is taken as linear RGB. Alpha is
+dropped, grey is repeated to RGB. Row 0 of the file is v = 0 (Mitsuba does
+not flip v).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from phongref.errors import PhongrefError
+
+__all__ = ["MAX_TEXELS", "load_texture", "srgb_to_linear"]
+
+#: The largest texture phongref reads (texels): 8192².
+MAX_TEXELS = 8192 * 8192
+
+
+def srgb_to_linear(v: np.ndarray) -> np.ndarray:
+    """The sRGB electro-optical transfer function (IEC 61966-2-1), via colour-science."""
+    import colour
+
+    return np.asarray(colour.cctf_decoding(np.asarray(v, np.float64), function="sRGB"))
+
+
+def load_texture(path: str | Path) -> np.ndarray:
+    """A texture file as ``(H, W, 3)`` float32 linear RGB; one line naming the file on any problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise PhongrefError(f"{path}: no such texture file")
+    suffix = path.suffix.lower()
+    if suffix == ".exr":
+        from phongref.image import read_exr
+
+        data = read_exr(path)
+    elif suffix == ".png":
+        data = _read_png(path)
+    else:
+        raise PhongrefError(f"{path}: unknown texture format (phongref reads 8-bit .png and .exr)")
+    if not np.isfinite(data).all() or (data < 0).any():
+        raise PhongrefError(f"{path}: the texture holds negative or non-finite values")
+    return np.ascontiguousarray(data, dtype=np.float32)
+
+
+def _read_png(path: Path) -> np.ndarray:
+    import png
+
+    try:
+        reader = png.Reader(filename=str(path))
+        width, height, rows, info = reader.read()
+        if width * height > MAX_TEXELS:
+            raise PhongrefError(f"{path}: {width}x{height} texels, more than the {MAX_TEXELS} phongref reads")
+        if info.get("bitdepth") != 8 or info.get("palette"):
+            kind = f"{info.get('bitdepth')}-bit{' palette' if info.get('palette') else ''}"
+            raise PhongrefError(f"{path}: a {kind} PNG; phongref reads 8-bit grey, grey+alpha, RGB or "
+                                "RGBA PNGs")
+        planes = info["planes"]
+        texels = np.vstack([np.asarray(r, dtype=np.uint8) for r in rows]).reshape(height, width, planes)
+    except PhongrefError:
+        raise
+    except Exception as exc:  # pypng raises its own FormatError, and zlib/struct errors
+        raise PhongrefError(f"{path}: not a readable PNG image ({type(exc).__name__})") from None
+    colour_planes = 3 if planes >= 3 else 1
+    texels = texels[..., :colour_planes]
+    linear = srgb_to_linear(texels / 255.0)
+    return np.repeat(linear, 3, axis=-1) if colour_planes == 1 else linear

@@ -1,0 +1,80 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'texture_checkerboard': Textures: a checkerboard Od on a floor rectangle and on a sphere (Mitsuba's checkerboard: cell parity of the scaled uv), kd and ks constant. -->
+    <integrator type="classic">
+        <rgb name="Ia" value="0.3, 0.3, 0.3" />
+        <rgb name="background" value="0.0, 0.0, 0.0" />
+        <boolean name="shadows" value="true" />
+        <point name="eye" x="0.0" y="2.0" z="6.0" />
+        <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
+        <boolean name="fatt_clamp_light_0" value="false" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="40.0" />
+        <string name="fov_axis" value="x" />
+        <float name="near_clip" value="1e-05" />
+        <float name="far_clip" value="100000000.0" />
+        <transform name="to_world">
+            <lookat origin="0.0, 2.0, 6.0" target="0.0, 0.3, 0.0" up="0.0, 1.0, 0.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="96" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_floor">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.3" />
+        <float name="kd" value="0.7" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <texture type="checkerboard" name="Od">
+            <rgb name="color0" value="0.9, 0.9, 0.85" />
+            <rgb name="color1" value="0.15, 0.15, 0.2" />
+            <transform name="to_uv">
+                <scale x="8.0" y="8.0" />
+            </transform>
+        </texture>
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <bsdf type="classic_phong" id="mat_ball">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.2" />
+        <float name="kd" value="0.6" />
+        <float name="ks" value="0.4" />
+        <float name="n" value="30.0" />
+        <texture type="checkerboard" name="Od">
+            <rgb name="color0" value="0.8, 0.3, 0.15" />
+            <rgb name="color1" value="0.9, 0.85, 0.05" />
+            <transform name="to_uv">
+                <scale x="8.0" y="4.0" />
+            </transform>
+        </texture>
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+    </bsdf>
+    <emitter type="point" id="light_0">
+        <point name="position" x="-3.0" y="5.0" z="4.0" />
+        <rgb name="intensity" value="1.0, 1.0, 1.0" />
+    </emitter>
+    <shape type="rectangle" id="object_0">
+        <transform name="to_world">
+            <scale x="3.0" y="3.0" z="3.0" />
+            <rotate x="1.0" y="0.0" z="0.0" angle="-90.0" />
+        </transform>
+        <ref id="mat_floor" name="bsdf" />
+    </shape>
+    <shape type="sphere" id="object_1">
+        <point name="center" x="0.0" y="1.0" z="0.0" />
+        <float name="radius" value="1.0" />
+        <ref id="mat_ball" name="bsdf" />
+    </shape>
+</scene>

@@ -1,0 +1,199 @@
+"""Textures (checkerboard, bitmap) on material fields: lookups against hand-computed texels, both renderers."""
+
+import math
+
+import numpy as np
+import png
+import pytest
+
+from phongref import SceneError, parse_scene
+from phongref.compare import compare_samples
+from phongref.mitsuba.render import render_mitsuba_samples
+from phongref.native import render_samples
+from phongref.native.textures import evaluate, evaluate_scalar
+from phongref.scene import Bitmap, Checkerboard
+
+
+def srgb(c8):
+    """The sRGB EOTF written out (IEC 61966-2-1), for 8-bit values."""
+    c = c8 / 255.0
+    return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+
+def write_png(path, texels, mode="RGB"):
+    planes = {"L": 1, "LA": 2, "RGB": 3, "RGBA": 4}[mode]
+    h, w = texels.shape[:2]
+    png.from_array(np.asarray(texels, np.uint8).reshape(h, w * planes), mode).save(str(path))
+
+
+# A 2×3 texture (rows v, columns u): hand-chosen 8-bit values.
+TEXELS = np.array([[[0, 10, 20], [100, 110, 120], [200, 210, 220]],
+                   [[30, 40, 50], [130, 140, 150], [230, 240, 250]]], dtype=np.uint8)
+
+
+def linear(row, col):
+    return np.array([srgb(c) for c in TEXELS[row, col]])
+
+
+@pytest.fixture
+def bitmap(tmp_path):
+    path = tmp_path / "t.png"
+    write_png(path, TEXELS)
+
+    def make(filter="bilinear", wrap="repeat", scale=(1.0, 1.0)):
+        s = scene({"Od": {"bitmap": str(path), "filter": filter, "wrap": wrap, "scale": list(scale)}})
+        return s.materials["m"].Od
+    return make
+
+
+def scene(fields, objects=None, size=(48, 36), spp=4, **top):
+    mat = {"ka": 0.2, "kd": 0.7, "ks": 0.3, "n": 15.0, **fields}
+    return parse_scene({
+        "render": {"width": size[0], "height": size[1], "spp": spp}, "ambient": [0.4, 0.4, 0.4],
+        "camera": {"origin": [0.0, 0.6, 4.5], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
+        "lights": [{"type": "point", "position": [-3.0, 4.0, 4.0], "intensity": [1.0, 1.0, 1.0]}],
+        "materials": {"m": mat},
+        "objects": objects or [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}],
+        **top}, "<texture test>")
+
+
+def test_bitmap_texels_are_srgb_decoded_and_row_zero_is_v_zero(bitmap):
+    tex = bitmap(filter="nearest")
+    # Texel (row r, col c) covers u in [c/3, (c+1)/3), v in [r/2, (r+1)/2).
+    uv = np.array([[0.1, 0.2], [0.5, 0.2], [0.9, 0.2], [0.1, 0.7], [0.5, 0.9], [0.99, 0.99]], np.float32)
+    expected = [linear(0, 0), linear(0, 1), linear(0, 2), linear(1, 0), linear(1, 1), linear(1, 2)]
+    np.testing.assert_allclose(evaluate(tex, uv), expected, atol=1e-7)
+
+
+def test_bilinear_is_exact_at_texel_centres_and_mixes_between_them(bitmap):
+    tex = bitmap()
+    centres = np.array([[0.5 / 3, 0.25], [1.5 / 3, 0.75]], np.float32)
+    np.testing.assert_allclose(evaluate(tex, centres), [linear(0, 0), linear(1, 1)], atol=2e-7)
+    # A quarter of the way from texel (0, 0)'s centre to (0, 1)'s, and halfway down to row 1.
+    u, v = (0.5 + 0.25) / 3, 0.5
+    mix = 0.5 * (0.75 * linear(0, 0) + 0.25 * linear(0, 1)) + 0.5 * (0.75 * linear(1, 0) + 0.25 * linear(1, 1))
+    np.testing.assert_allclose(evaluate(tex, np.array([[u, v]], np.float32))[0], mix, atol=3e-7)
+
+
+@pytest.mark.parametrize("wrap, u, col", [
+    ("repeat", 1.1, 0), ("repeat", -0.1, 2), ("clamp", 1.7, 2), ("clamp", -3.0, 0),
+    ("mirror", 1.1, 2), ("mirror", -0.1, 0), ("mirror", 1.5, 1)])
+def test_wrap_modes_as_mitsuba_takes_them(bitmap, wrap, u, col):
+    tex = bitmap(filter="nearest", wrap=wrap)
+    np.testing.assert_allclose(evaluate(tex, np.array([[u, 0.1]], np.float32))[0], linear(0, col), atol=1e-7)
+
+
+def test_a_scaled_uv_repeats_the_texture(bitmap):
+    tex = bitmap(filter="nearest", scale=(2.0, 2.0))
+    np.testing.assert_allclose(evaluate(tex, np.array([[0.55, 0.3]], np.float32))[0], linear(1, 0), atol=1e-7)
+
+
+def test_checkerboard_cell_parity():
+    tex = Checkerboard((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (4.0, 2.0))
+    # u' = 4u, v' = 2v: colour0 where frac(u') > ½ equals frac(v') > ½.
+    uv = np.array([[0.1, 0.1], [0.2, 0.1], [0.2, 0.3], [0.1, 0.3]], np.float32)
+    np.testing.assert_array_equal(evaluate(tex, uv), [[1, 0, 0], [0, 0, 1], [1, 0, 0], [0, 0, 1]])
+
+
+def test_a_scalar_read_from_a_texture_is_its_luminance(bitmap):
+    tex = bitmap(filter="nearest")
+    expected = linear(0, 1) @ np.array([0.212671, 0.715160, 0.072169])
+    assert math.isclose(float(evaluate_scalar(tex, np.array([[0.5, 0.2]], np.float32))[0]), expected, rel_tol=1e-6)
+
+
+# --- both renderers -------------------------------------------------------------------------------
+
+FLOOR = {"type": "rectangle", "material": "m",
+         "transform": [{"scale": 2.5}, {"rotate": [1.0, 0.0, 0.0], "angle": -90.0}, {"translate": [0.0, -1.0, 0.0]}]}
+
+
+def mesh(shading):
+    return {"type": "mesh", "material": "m", "shading": shading,
+            "generate": {"kind": "uv_sphere", "rings": 12, "segments": 16, "radius": 1.0}}
+
+
+@pytest.mark.parametrize("mode", ["RGB", "RGBA", "L"])
+@pytest.mark.parametrize("objects", [None, [FLOOR], [mesh("phong")], [mesh("flat")], [mesh("gouraud")]],
+                         ids=["sphere", "rectangle", "phong mesh", "flat mesh", "gouraud mesh"])
+def test_native_equals_mitsuba_with_textures_on_every_field(tmp_path, mode, objects):
+    rng = np.random.default_rng(7)
+    planes = {"L": 1, "RGBA": 4, "RGB": 3}[mode]
+    path = tmp_path / f"t.{mode}.png"
+    write_png(path, rng.integers(0, 256, (5, 7, planes)), mode)
+    s = scene({"Od": {"bitmap": str(path), "scale": [2.0, 1.0]},
+               "kd": {"bitmap": str(path), "filter": "nearest", "wrap": "mirror"},
+               # Scale 6 on a 12×16 uv sphere puts vertices and centroids exactly on cell boundaries.
+               "ks": {"checkerboard": {"colour0": 0.9, "colour1": 0.1, "scale": [6.0, 6.0]}},
+               "ki": {"checkerboard": {"colour0": [0.05, 0.0, 0.0], "colour1": [0.0, 0.0, 0.05]}}},
+              objects)
+    native, other = render_samples(s), render_mitsuba_samples(s)
+    assert (native.labels[..., 0] == 0).mean() > 0.1
+    c = compare_samples("texture", native, other, scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+
+
+def test_the_perspective_rasterizer_looks_textures_up_as_the_ray_caster():
+    s = scene({"Od": {"checkerboard": {"colour0": [1.0, 0.2, 0.2], "colour1": [0.2, 0.2, 1.0],
+                                       "scale": [8.0, 4.0]}}}, [mesh("phong")])
+    a, b = render_samples(s, raster="perspective"), render_samples(s)
+    same = (a.labels == b.labels).all(axis=-1)
+    assert same.mean() > 0.999 and np.abs(a.samples - b.samples)[same].max() < 1e-5
+
+
+# --- bad input ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("value, key, words", [
+    ({"bitmap": "/no/such.png"}, "materials.m.Od.bitmap", "no such texture file"),
+    ({"bitmap": "x.png", "checkerboard": {}}, "materials.m.Od", "exactly one of"),
+    ({}, "materials.m.Od", "exactly one of"),
+    ({"checkerboard": {"colour0": [1.0, 0.0]}}, "materials.m.Od.checkerboard.colour0", "3 numbers"),
+    ({"checkerboard": {"scale": [0.0, 1.0]}}, "materials.m.Od.checkerboard.scale[0]", ""),
+    ({"checkerboard": {"tile": 3}}, "materials.m.Od.checkerboard.tile", "unknown key"),
+])
+def test_bad_textures_are_one_error_naming_the_key(value, key, words):
+    with pytest.raises(SceneError) as info:
+        scene({"Od": value})
+    assert info.value.key == key and words in str(info.value) and "\n" not in str(info.value), str(info.value)
+
+
+def test_unreadable_and_unsupported_images_name_the_file(tmp_path):
+    garbage = tmp_path / "g.png"
+    garbage.write_bytes(b"not a png at all")
+    deep = tmp_path / "d.png"
+    png.from_array(np.zeros((2, 6), np.uint16), "RGB;16").save(str(deep))
+    for path, words in ((garbage, "not a readable PNG"), (deep, "16-bit"), (tmp_path / "a.jpg", "no such")):
+        with pytest.raises(SceneError) as info:
+            scene({"Od": {"bitmap": str(path)}})
+        assert str(path) in str(info.value) and words in str(info.value), str(info.value)
+
+
+def test_a_texture_on_a_mesh_without_uvs_is_refused():
+    obj = {"type": "mesh", "material": "m", "generate": {"kind": "icosphere", "subdivisions": 1}}
+    with pytest.raises(SceneError, match=r"objects\[0\]\.material.*no uvs"):
+        scene({"Od": {"checkerboard": {}}}, [obj])
+
+
+def test_a_bitmap_is_shared_by_the_xml_export(tmp_path):
+    import mitsuba as mi
+
+    from phongref.mitsuba.render import render_mitsuba, set_variant
+    from phongref.mitsuba.translate import translate
+    from phongref.mitsuba.xml import write_xml
+
+    path = tmp_path / "t.png"
+    write_png(path, TEXELS)
+    s = scene({"Od": {"bitmap": str(path)}})
+    set_variant()
+    (tmp_path / "out").mkdir()
+    write_xml(tmp_path / "out" / "s.xml", translate(s))
+    copied = tmp_path / "out" / "s.texture0.png"
+    assert copied.read_bytes() == path.read_bytes()
+    loaded = np.array(mi.render(mi.load_file(str(tmp_path / "out" / "s.xml")), spp=4, seed=0))
+    assert np.abs(loaded - render_mitsuba(s)).max() == 0
+
+
+def test_bitmap_dataclass_holds_linear_data(bitmap):
+    tex = bitmap()
+    assert isinstance(tex, Bitmap) and tex.data.dtype == np.float32 and tex.data.shape == (2, 3, 3)
+    np.testing.assert_allclose(tex.data[1, 2], linear(1, 2), atol=1e-7)

@@ -197,3 +197,45 @@ def test_bitmap_dataclass_holds_linear_data(bitmap):
     tex = bitmap()
     assert isinstance(tex, Bitmap) and tex.data.dtype == np.float32 and tex.data.shape == (2, 3, 3)
     np.testing.assert_allclose(tex.data[1, 2], linear(1, 2), atol=1e-7)
+
+
+@pytest.mark.parametrize("scale", [4.0, 10.0, 100.0])
+def test_a_finely_tiled_bitmap_still_agrees_with_mitsuba_within_its_scaled_threshold(scale):
+    # The renderers' float32 uvs differ by ~1e-7; a bitmap at scale·W texels per unit of uv turns that
+    # into up to ~1e-7·scale·W of a texel step: the threshold grows with it, and says so.
+    from phongref.compare.thresholds import thresholds_for
+    from phongref.scene.meshes import builtin_mesh_path
+
+    wood = str(builtin_mesh_path("cube").parent.parent / "textures" / "wood.png")
+    s = scene({"Od": {"bitmap": wood, "scale": [scale, scale]}},
+              [{"type": "rectangle", "material": "m", "transform": [{"rotate": [1.0, 0.0, 0.0], "angle": -60.0}]}],
+              size=(40, 30), spp=1)
+    max_rel = next(t for t in thresholds_for("x", scene=s) if t.metric == "max_rel")
+    assert max_rel.value == pytest.approx(3e-7 * 64 * scale) and "texels per unit of uv" in max_rel.reason
+    c = compare_samples("tiled", render_samples(s), render_mitsuba_samples(s), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+    assert c.metrics.max_rel > 1e-6  # it is a real, resolution-limited difference, not zero
+
+
+def test_checkerboard_colours_above_one_reach_mitsuba_unbounded():
+    s = scene({"ki": {"checkerboard": {"colour0": [5.0, 0.5, 0.5]}}, "kd": 0.0, "ks": 0.0}, size=(24, 18))
+    c = compare_samples("bright", render_samples(s), render_mitsuba_samples(s), scene=s)
+    assert c.passed and render_samples(s).samples.max() > 4.9
+
+
+def test_a_rotation_axis_of_any_length_means_the_same_rotation_to_both_renderers():
+    obj = {"type": "rectangle", "material": "m", "transform": [{"rotate": [0.0, 2.0, 2.0], "angle": 50.0}]}
+    s = scene({}, [obj], size=(32, 24))
+    assert s.objects[0].steps[0][1][0] == pytest.approx((0.0, 2 ** -0.5, 2 ** -0.5))
+    c = compare_samples("axis", render_samples(s), render_mitsuba_samples(s), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+
+
+def test_an_rgba_exr_texture_is_linear_rgb_with_alpha_ignored(tmp_path):
+    import OpenEXR
+
+    data = np.random.default_rng(3).uniform(0, 2, (3, 4, 4)).astype(np.float32)
+    path = tmp_path / "t.exr"
+    OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, {"RGBA": data}).write(str(path))
+    tex = scene({"Od": {"bitmap": str(path), "filter": "nearest"}}).materials["m"].Od
+    np.testing.assert_array_equal(tex.data, data[..., :3])  # linear: no decode

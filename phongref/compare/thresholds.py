@@ -151,6 +151,22 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
 }
 
 
+#: Per texel per unit of uv, how much of max_rel a bitmap's slope may turn the renderers' float32
+#: uv difference (~1e-7) into: measured 3.3e-5 at 256, 4e-5 at 640, 3.7e-4 at 6 400 and 4.9e-3 at
+#: 64 000 texels per unit (wood.png on a rectangle); allowed 3e-7 per texel per unit (3× that on a
+#: mesh), never below the defaults.
+BITMAP_RATE_MAX_REL = 3e-7
+
+
+def bitmap_rate(scene) -> float:
+    """The finest bitmap of a scene's materials: texels per unit of uv, ``max(scale_u·W, scale_v·H)``."""
+    from phongref.scene import Bitmap
+
+    rates = [max(t.scale[0] * t.data.shape[1], t.scale[1] * t.data.shape[0])
+             for m in scene.materials.values() for t in m.textures.values() if isinstance(t, Bitmap)]
+    return max(rates, default=0.0)
+
+
 def scene_traits(scene) -> set[str]:
     """The properties of ``scene`` that :data:`SCENE_OVERRIDES` knows (``"gouraud"``, ``"textured_mesh"``)."""
     from phongref.scene import MeshObject
@@ -207,6 +223,23 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
         for metric, (value, reason) in SCENE_OVERRIDES[trait].items():
             if metric not in overrides or value > overrides[metric][0]:  # the loosest applies
                 overrides[metric] = (value, reason)
+    rate = bitmap_rate(scene) if scene is not None else 0.0
+    # On a mesh the uv comes from Mitsuba's (Embree's) float32 barycentrics: about 3× less exact.
+    per_texel = BITMAP_RATE_MAX_REL * (3 if "textured_mesh" in scene_traits(scene) else 1) if rate else 0.0
+    allowed = per_texel * rate
+    if allowed > DEFAULTS["max_rel"].value:
+        why = (f"a bitmap of {rate:g} texels per unit of uv: the renderers' float32 uvs differ by ~1e-7, "
+               f"which the texture's slope scales ({per_texel:g} per texel per unit)")
+        for metric in ("max_rel", "max_abs"):
+            if allowed > overrides.get(metric, (DEFAULTS[metric].value, ""))[0]:
+                overrides[metric] = (allowed, why)
+        # PSNR at that error level everywhere (it is a mean; the bound is the worst case).
+        psnr = min(DEFAULTS["psnr"].value, -20 * math.log10(allowed))
+        if psnr < overrides.get("psnr", (DEFAULTS["psnr"].value, ""))[0]:
+            overrides["psnr"] = (psnr, why)
+        # The same differences put pixels over idiff's fixed 1e-5 fail level; max_rel bounds them.
+        overrides["fail_percent"] = (100.0, f"a bitmap of {rate:g} texels per unit of uv puts float32 uv "
+                                            "differences over the 1e-5 fail level; max_rel bounds them")
     out = []
     for metric, t in DEFAULTS.items():
         if metric in overrides:

@@ -61,6 +61,13 @@ class LookAt:
 
 
 @dataclass(frozen=True)
+class Colour:
+    """A plain colour property (``<rgb>`` in XML, a list for ``load_dict``), e.g. ``srgb``'s ``color``."""
+
+    value: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class UvScale:
     """A texture's ``to_uv``: uv scaled by (su, sv) (``<transform name="to_uv"><scale/>``)."""
 
@@ -199,7 +206,11 @@ def _texture(tex) -> dict[str, Any]:
     """A phongref texture as the Mitsuba texture plugin with the same lookup."""
     if isinstance(tex, Checkerboard):
         def value(c):
-            return float(c) if isinstance(c, int | float) else Rgb(_t(c))
+            # An RGB colour as an unbounded srgb texture: Mitsuba refuses reflectances above 1
+            # otherwise, and phongref's colours (ki, and Od times kd) may exceed it.
+            if isinstance(c, int | float):
+                return float(c)
+            return {"type": "srgb", "color": Colour(_t(c)), "unbounded": True}
 
         return {"type": "checkerboard", "color0": value(tex.colour0), "color1": value(tex.colour1),
                 "to_uv": UvScale(tex.scale)}
@@ -285,6 +296,8 @@ def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
             return _single(m)
         if isinstance(value, Ref):
             return {"type": "ref", "id": value.id}
+        if isinstance(value, Colour):
+            return list(value.value)
         if isinstance(value, UvScale):
             return mi.ScalarTransform3f().scale(list(value.value))
         return value

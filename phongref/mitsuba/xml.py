@@ -18,7 +18,7 @@ import numpy as np
 
 from phongref.errors import PhongrefError
 from phongref.image import atomic_path
-from phongref.mitsuba.translate import LookAt, MeshData, Point, Ref, Rgb, Steps, UvScale, Vector
+from phongref.mitsuba.translate import Colour, LookAt, MeshData, Point, Ref, Rgb, Steps, UvScale, Vector
 
 __all__ = ["to_xml", "write_xml", "export"]
 
@@ -30,7 +30,7 @@ _TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
 #: Tag of a top-level plugin by its type.
 _TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "sphere": "shape", "rectangle": "shape",
                 "ply": "shape", "classic_phong": "bsdf", "mesh_attribute": "texture",
-                "checkerboard": "texture", "bitmap": "texture"}
+                "checkerboard": "texture", "bitmap": "texture", "srgb": "texture"}
 
 
 def _num(x: float) -> str:
@@ -52,7 +52,7 @@ def _property(parent: ET.Element, name: str, value: Any) -> None:
         _plugin(parent, name, value)
     elif isinstance(value, Ref):
         ET.SubElement(parent, "ref", id=value.id, name=name)
-    elif isinstance(value, Rgb):
+    elif isinstance(value, Rgb | Colour):
         ET.SubElement(parent, "rgb", name=name, value=_csv(value.value))
     elif isinstance(value, Point):
         _triple(ET.SubElement(parent, "point", name=name), value.value)

@@ -315,7 +315,8 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
         if isinstance(value, int | float) and not isinstance(value, bool):
             value = [value, value]
         if not isinstance(value, list) or len(value) != 2:
-            raise table.error("scale", f"must be an array of 2 numbers (u, v), got {_type_name(value)}")
+            raise table.error("scale", f"must be an array of 2 numbers (u, v), got {_type_name(value)}"
+                              + (f" of length {len(value)}" if isinstance(value, list) else ""))
         out = tuple(_check_number(v, table, f"scale[{i}]", None, True, MAX_COORD)
                     for i, v in enumerate(value))
         for i, v in enumerate(out):
@@ -336,6 +337,8 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
         from phongref.scene.textures import load_texture
 
         name = tex.string("bitmap")
+        if not name.strip():
+            raise tex.error("bitmap", "an empty file name; give the texture image's path")
         base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
         path = Path(name) if Path(name).is_absolute() else base / name
         filter_ = tex.string("filter", "bilinear", choices=TEXTURE_FILTERS)
@@ -400,8 +403,10 @@ def _parse_transform(t: _Table) -> list[tuple[str, Any]]:
                                      f"got {sj:g}")
             steps.append(("scale", scale))
         elif kind == "rotate":
-            steps.append(("rotate", (step.vector("rotate", nonzero=True),
-                                     step.number("angle", minimum=-MAX_COORD, maximum=MAX_COORD))))
+            axis = np.asarray(step.vector("rotate", nonzero=True), dtype=np.float64)
+            # A unit axis: Mitsuba's rotate() does not normalise the one it is given.
+            unit = tuple(float(a) for a in axis / np.linalg.norm(axis))
+            steps.append(("rotate", (unit, step.number("angle", minimum=-MAX_COORD, maximum=MAX_COORD))))
         else:
             steps.append(("translate", step.vector("translate")))
         step.finish()

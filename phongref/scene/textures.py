@@ -35,9 +35,22 @@ def load_texture(path: str | Path) -> np.ndarray:
         raise PhongrefError(f"{path}: no such texture file")
     suffix = path.suffix.lower()
     if suffix == ".exr":
-        from phongref.image import read_exr
+        import OpenEXR
 
-        data = read_exr(path)
+        from phongref.image import read_exr, silenced_stderr
+
+        try:  # the size from the header first, as for PNGs: a small file may claim a huge image
+            with silenced_stderr(), OpenEXR.File(str(path), header_only=True) as f:
+                lo, hi = f.header()["dataWindow"]
+            texels = int(hi[0] - lo[0] + 1) * int(hi[1] - lo[1] + 1)
+        except Exception:  # read_exr below names what is wrong with it
+            texels = 0
+        if texels > MAX_TEXELS:
+            raise PhongrefError(f"{path}: {texels} texels, more than the {MAX_TEXELS} phongref reads")
+        try:
+            data = read_exr(path)
+        except PhongrefError as refused:
+            data = _rgba_exr(path, refused)
     elif suffix == ".png":
         data = _read_png(path)
     else:
@@ -45,6 +58,24 @@ def load_texture(path: str | Path) -> np.ndarray:
     if not np.isfinite(data).all() or (data < 0).any():
         raise PhongrefError(f"{path}: the texture holds negative or non-finite values")
     return np.ascontiguousarray(data, dtype=np.float32)
+
+
+def _rgba_exr(path: Path, refused: PhongrefError) -> np.ndarray:
+    """An RGBA EXR's RGB (alpha ignored, as Mitsuba's bitmap does); else read_exr's refusal stands."""
+    import OpenEXR
+
+    from phongref.image import silenced_stderr
+
+    try:
+        with silenced_stderr(), OpenEXR.File(str(path)) as f:
+            channels = f.channels()
+            if "RGBA" not in channels:
+                raise refused
+            return np.asarray(channels["RGBA"].pixels, dtype=np.float32)[..., :3]
+    except PhongrefError:
+        raise
+    except Exception:
+        raise refused from None
 
 
 def _read_png(path: Path) -> np.ndarray:
@@ -57,8 +88,8 @@ def _read_png(path: Path) -> np.ndarray:
             raise PhongrefError(f"{path}: {width}x{height} texels, more than the {MAX_TEXELS} phongref reads")
         if info.get("bitdepth") != 8 or info.get("palette"):
             kind = f"{info.get('bitdepth')}-bit{' palette' if info.get('palette') else ''}"
-            raise PhongrefError(f"{path}: a {kind} PNG; phongref reads 8-bit grey, grey+alpha, RGB or "
-                                "RGBA PNGs")
+            raise PhongrefError(f"{path}: {'an' if kind.startswith('8') else 'a'} {kind} PNG; phongref "
+                                "reads 8-bit grey, grey+alpha, RGB or RGBA PNGs")
         planes = info["planes"]
         texels = np.vstack([np.asarray(r, dtype=np.uint8) for r in rows]).reshape(height, width, planes)
     except PhongrefError:

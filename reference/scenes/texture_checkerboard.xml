@@ -5,7 +5,7 @@
         <rgb name="Ia" value="0.3, 0.3, 0.3" />
         <rgb name="background" value="0.0, 0.0, 0.0" />
         <boolean name="shadows" value="true" />
-        <point name="eye" x="0.0" y="2.0" z="6.0" />
+        <point name="eye" x="0.0123" y="2.0" z="6.0" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
     </integrator>
@@ -15,7 +15,7 @@
         <float name="near_clip" value="1e-05" />
         <float name="far_clip" value="100000000.0" />
         <transform name="to_world">
-            <lookat origin="0.0, 2.0, 6.0" target="0.0, 0.3, 0.0" up="0.0, 1.0, 0.0" />
+            <lookat origin="0.0123, 2.0, 6.0" target="0.0123, 0.3, 0.0" up="0.0, 1.0, 0.0" />
         </transform>
         <film type="hdrfilm">
             <integer name="width" value="128" />
@@ -36,8 +36,14 @@
         <float name="ks" value="0.0" />
         <float name="n" value="1.0" />
         <texture type="checkerboard" name="Od">
-            <rgb name="color0" value="0.9, 0.9, 0.85" />
-            <rgb name="color1" value="0.15, 0.15, 0.2" />
+            <texture type="srgb" name="color0">
+                <rgb name="color" value="0.9, 0.9, 0.85" />
+                <boolean name="unbounded" value="true" />
+            </texture>
+            <texture type="srgb" name="color1">
+                <rgb name="color" value="0.15, 0.15, 0.2" />
+                <boolean name="unbounded" value="true" />
+            </texture>
             <transform name="to_uv">
                 <scale x="8.0" y="8.0" />
             </transform>
@@ -52,8 +58,14 @@
         <float name="ks" value="0.4" />
         <float name="n" value="30.0" />
         <texture type="checkerboard" name="Od">
-            <rgb name="color0" value="0.8, 0.3, 0.15" />
-            <rgb name="color1" value="0.9, 0.85, 0.05" />
+            <texture type="srgb" name="color0">
+                <rgb name="color" value="0.8, 0.3, 0.15" />
+                <boolean name="unbounded" value="true" />
+            </texture>
+            <texture type="srgb" name="color1">
+                <rgb name="color" value="0.9, 0.85, 0.05" />
+                <boolean name="unbounded" value="true" />
+            </texture>
             <transform name="to_uv">
                 <scale x="8.0" y="4.0" />
             </transform>

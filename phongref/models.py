@@ -38,6 +38,7 @@ __all__ = [
     "barycentric_interpolation",
     "phong_normal",
     "flat_point",
+    "blinn_bump_normal",
 ]
 
 
@@ -270,3 +271,25 @@ def flat_point(corners: ArrayLike) -> np.ndarray:
     c = np.asarray(corners)
     third = c.dtype.type(1 / 3) if np.issubdtype(c.dtype, np.floating) else 1 / 3
     return (c[..., 0, :] + c[..., 1, :] + c[..., 2, :]) * third
+
+
+def blinn_bump_normal(n: ArrayLike, Pu: ArrayLike, Pv: ArrayLike, Fu: ArrayLike, Fv: ArrayLike) -> np.ndarray:
+    """Blinn's perturbed normal ``N' = N + [Fu·(N × Pv) − Fv·(N × Pu)]/|N|`` (Blinn 1978, eq. 5).
+
+    The surface ``P(u, v)`` is displaced by ``F(u, v)`` along its unit normal
+    ``n``; to first order in F its new normal is ``N'``, with ``N = |Pu × Pv|·n``
+    (the surface's own normal, of the length Blinn's ``Pu × Pv`` has) and
+    ``Fu, Fv`` the derivatives of F. ``Pu, Pv`` are the surface's tangents
+    ``∂P/∂u, ∂P/∂v`` (``(..., 3)``), ``Fu, Fv`` shape ``(...)``. Returns the
+    unit ``N'``.
+
+    Examples
+    --------
+    >>> blinn_bump_normal([0, 0, 1], [1, 0, 0], [0, 1, 0], 0.5, 0.0).round(4).tolist()  # a slope 0.5 in u
+    [-0.4472, 0.0, 0.8944]
+    """
+    n, Pu, Pv = (np.asarray(a, dtype=np.float64) for a in (n, Pu, Pv))
+    Fu, Fv = np.asarray(Fu, dtype=np.float64)[..., None], np.asarray(Fv, dtype=np.float64)[..., None]
+    area = np.linalg.norm(np.cross(Pu, Pv), axis=-1, keepdims=True)
+    N = area * n + Fu * np.cross(n, Pv) - Fv * np.cross(n, Pu)
+    return N / np.linalg.norm(N, axis=-1, keepdims=True)

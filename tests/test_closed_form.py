@@ -26,9 +26,10 @@ def chosen_pixels(scene, count=40):
     return picks
 
 
-# The oracle has no texture lookups: those are held to hand-computed texels in test_textures.py.
-@pytest.mark.parametrize("name", [n for n in setups.names() if not setups.load(n).materials
-                                  or not any(m.textures for m in setups.load(n).materials.values())])
+# The oracle has no texture lookups or bump maps: those are held to hand-computed texels
+# (test_textures.py) and to Blinn's formula written out (test_bump.py).
+@pytest.mark.parametrize("name", [n for n in setups.names() if not any(
+    m.textures or m.bump for m in setups.load(n).materials.values())])
 def test_setup_matches_closed_form(name):
     scene = setups.load(name).with_render(width=96, height=72, spp=1)
     image = render(scene)

@@ -145,6 +145,14 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
                                     "the maximum from a float64 evaluation; the native renderer 6e-6)")},
     # A texture on a mesh is looked up at a uv interpolated with Mitsuba's float32 barycentrics
     # (Embree's, up to ~6e-5 off where a triangle projects small); the texture's gradient scales that.
+    # Blinn's perturbation grows without bound where a parameterization degenerates (a sphere's
+    # poles, dp_du → 0): Mitsuba's float32 tangents there against the native float64 ones.
+    "bumped_sphere": {"max_rel": (1e-3, "a bump-mapped sphere: Blinn's perturbation grows where the "
+                                        "sphere's parameterization degenerates at its poles, and Mitsuba "
+                                        "forms the tangents in float32 (measured up to 2.1e-4 of the "
+                                        "maximum next to the +z pole)"),
+                      "fail_percent": (1.0, "a bump-mapped sphere: the pixels around its poles differ by "
+                                            "more than 1e-5 (measured 0.11 % of them at 128x96, 1 spp)")},
     "textured_mesh": {"max_rel": (1e-4, "a textured mesh: Mitsuba interpolates its uvs with float32 "
                                         "barycentrics, and the texture's gradient amplifies their error "
                                         "(measured 1.5e-5 of the maximum on the wood teapot)")},
@@ -177,6 +185,8 @@ def scene_traits(scene) -> set[str]:
         traits.add("gouraud")
     if any(scene.materials[o.material].textures for o in meshes):
         traits.add("textured_mesh")
+    if any(o.type == "sphere" and scene.materials[o.material].bump is not None for o in scene.objects):
+        traits.add("bumped_sphere")
     return traits
 
 

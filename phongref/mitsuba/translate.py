@@ -9,6 +9,7 @@ as a Mitsuba XML file, so what is rendered and what is exported are one.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -226,17 +227,54 @@ def _field(value, colour: bool):
     return Rgb(_t(value)) if colour else value
 
 
+#: The id prefix of a bump-mapped material's copy with its height negated (never a material_id prefix).
+BUMP_FLIPPED = "bumpflip_"
+
+
+def _tangents_inward(obj) -> bool:
+    """Whether Mitsuba's ``dp_du × dp_dv`` points against the surface's normal on ``obj``."""
+    if isinstance(obj, Sphere):
+        return True  # u = φ/2π, v = θ/π from +z: Pu × Pv points inward
+    m = obj.matrix()[:3, :3]  # a rectangle: T(2,0,0) × T(0,2,0) = 4·det(T)·T^-T(0,0,1)
+    return bool(np.linalg.det(m) < 0)
+
+
 def translate(scene: Scene) -> dict[str, Any]:
     """The Mitsuba scene tree of ``scene`` (variant-independent, see module doc)."""
     tree: dict[str, Any] = {"type": "scene", "integrator": _integrator(scene),
                             "sensor": _sensor(scene)}
+    bumps: dict[str, str] = {}  # bumpmap BSDF id → the token of its nested classic_phong
     for name, mat in scene.materials.items():
-        tree[material_id(name)] = {
+        classic = {
             "type": BSDF_NAME,
             "ki": _field(mat.ki, True), "ka": _field(mat.ka, False), "kd": _field(mat.kd, False),
             "ks": _field(mat.ks, False), "n": mat.n,
             "Od": _field(mat.Od, True), "Os": _field(mat.Os, True), "lobe": mat.lobe,
         }
+        if mat.bump is None:
+            tree[material_id(name)] = classic
+            continue
+        # Mitsuba's bumpmap around the classic BSDF; on a surface whose Pu × Pv points against its
+        # normal (a sphere, a mirrored rectangle) Mitsuba's bump is Blinn's with F → −F: that
+        # surface gets a copy with the height negated, so both renderers show the same bumps.
+        for key, sign in ((material_id(name), 1.0), (BUMP_FLIPPED + material_id(name), -1.0)):
+            # Identical content gives an identical token (and a stored reference that does not change).
+            content = repr((classic, mat.bump.height.path, mat.bump.scale)).encode()
+            token = f"{key}@{hashlib.sha1(content).hexdigest()[:16]}"
+            bumps[key] = token
+            tree[key] = {"type": "bumpmap", "nested": {**classic, "phongref_token": token},
+                         "height": {**_texture(mat.bump.height), "raw": True},
+                         "scale": sign * mat.bump.scale, "use_shadowing_function": False,
+                         # Mitsuba mirrors a bumped normal that faces away from the viewer by default;
+                         # phongref turns every normal to the viewer by one rule (the classic BSDF's).
+                         "flip_invalid_normals": False}
+    if bumps:
+        tree["integrator"]["bump_bsdfs"] = ",".join(f"{k}={v}" for k, v in bumps.items())
+        # Per bump-mapped object, its height map's size and tiling: the integrator labels the cell.
+        tree["integrator"]["bump_cells"] = ",".join(
+            f"object_{i}={b.height.data.shape[1]}:{b.height.data.shape[0]}:{b.height.scale[0]!r}:"
+            f"{b.height.scale[1]!r}"
+            for i, o in enumerate(scene.objects) if (b := scene.materials[o.material].bump) is not None)
     for i, light in enumerate(scene.lights):
         if isinstance(light, PointLight):
             tree[light_id(i)] = {"type": "point", "position": Point(_t(light.position)),
@@ -246,6 +284,8 @@ def translate(scene: Scene) -> dict[str, Any]:
                                  "irradiance": Rgb(_t(light.intensity))}
     for i, obj in enumerate(scene.objects):
         bsdf = Ref(material_id(obj.material))
+        if scene.materials[obj.material].bump is not None and _tangents_inward(obj):
+            bsdf = Ref(BUMP_FLIPPED + material_id(obj.material))
         if isinstance(obj, Sphere):
             tree[f"object_{i}"] = {"type": "sphere", "center": Point(_t(obj.center)),
                                    "radius": float(obj.radius), "bsdf": bsdf}

@@ -30,7 +30,7 @@ _TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
 #: Tag of a top-level plugin by its type.
 _TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "sphere": "shape", "rectangle": "shape",
                 "ply": "shape", "classic_phong": "bsdf", "mesh_attribute": "texture",
-                "checkerboard": "texture", "bitmap": "texture", "srgb": "texture"}
+                "checkerboard": "texture", "bitmap": "texture", "srgb": "texture", "bumpmap": "bsdf"}
 
 
 def _num(x: float) -> str:

@@ -65,6 +65,14 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
     lab[:, :LABEL_LIGHTS] = NO_OBJECT
     lab[idx, 0] = hits.obj
     lab[idx, 1] = hits.prim
+    if tables.bumps:
+        from phongref.native.textures import texel_cell
+
+        # A bump map's normal jumps between the bilinear cells of its height map: the cell is a label
+        # there (in the triangle's column: like triangle edges, cell edges are everywhere).
+        for mat, bump in tables.bumps.items():
+            rows = np.flatnonzero(hits.material == mat)
+            lab[idx[rows], 1] = texel_cell(bump.height, hits.uv[rows])
     lab[idx, LABEL_LIGHTS:] = seen
     return radiance, lab
 

@@ -9,6 +9,8 @@ or the barycentric blend of its corners' (:func:`shade_hits`).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from phongref import models
@@ -40,6 +42,11 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     hit and light, whether the light reaches it (N·L > 0 and not shadowed):
     the labels of the label-aware comparison (:mod:`phongref.native.film`).
     """
+    # The labels' N·L is the surface's own (Mitsuba's classic integrator sees the unperturbed frame).
+    label_N = surface_ns = None
+    if tables.bumps and geometry is not None:
+        label_N, surface_ns = hits.n, hits.ns
+        hits = bumped(hits, tables, geometry)
     m = hits.material
     N, V, P = hits.n, hits.v, hits.p
 
@@ -68,11 +75,19 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             L = to_light / dist[:, None]
             fatt = light_fatt(light, dist)
         N_dot_L = dot(N, L)
+        blocked = None
         if shadows:
             origin = shadow_origins(P, hits.ng, L)
-            N_dot_L = N_dot_L * ~shadowed(geometry, origin, light, hits.obj)
+            blocked = shadowed(geometry, origin, light, hits.obj)
+        if label_N is not None:
+            # A bumped normal lights a point only where it and the surface's own normal put the
+            # light on the same side (as Mitsuba's bumpmap: cos θ_o in both frames of one sign).
+            N_dot_L = N_dot_L * (dot(surface_ns, L) * dot(hits.ns, L) > 0)
         if seen is not None:
-            seen[:, j] = N_dot_L > 0
+            lit = N_dot_L > 0 if label_N is None else dot(label_N, L) > 0
+            seen[:, j] = lit if blocked is None else lit & ~blocked
+        if blocked is not None:
+            N_dot_L = N_dot_L * ~blocked
         I += models.lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
         if specular:
             lobe = _lobe_cosine(N_dot_L, N_dot_V, dot(L, V), blinn, any_blinn, all_blinn)
@@ -106,6 +121,34 @@ def _lobe_cosine(N_dot_L: np.ndarray, N_dot_V: np.ndarray, L_dot_V: np.ndarray, 
     return lobe.astype(f32)
 
 
+
+
+def bumped(hits: Hits, tables: ShadingTables, geometry: Geometry) -> Hits:
+    """The hits with the shading normals of bump-mapped materials perturbed (Blinn 1978).
+
+    ``F = scale·h(u, v)`` displaces each surface along its own normal ``ns``;
+    ``Pu, Pv`` are the surface's tangents as Mitsuba defines them (sphere:
+    ``2π·r·(−y, x, 0)`` and ``π·r·(z cos φ, z sin φ, −r_xy)``; rectangle: its
+    transform applied to (2, 0, 0) and (0, 2, 0)), projected onto the tangent
+    plane of ``ns``. The new normal is turned to the side of ``ng`` (as
+    Mitsuba's ``bumpmap`` does).
+    """
+    from phongref.native.textures import height_gradient
+
+    ns = np.array(hits.ns, dtype=f32)
+    for mat, bump in tables.bumps.items():
+        rows = np.flatnonzero(hits.material == mat)
+        if not rows.size:
+            continue
+        n = hits.ns[rows].astype(np.float64)
+        Pu, Pv = geometry.tangents(hits.obj[rows], hits.p[rows].astype(np.float64))
+        Pu = Pu - n * np.sum(n * Pu, axis=1, keepdims=True)
+        Pv = Pv - n * np.sum(n * Pv, axis=1, keepdims=True)
+        g = bump.scale * height_gradient(bump.height, hits.uv[rows])
+        n2 = models.blinn_bump_normal(n, Pu, Pv, g[:, 0], g[:, 1])
+        side = np.sign(np.sum(n2 * hits.ng[rows], axis=1, keepdims=True))
+        ns[rows] = n2 * np.where(side == 0, 1.0, side)
+    return dataclasses.replace(hits, ns=np.ascontiguousarray(ns.T).T)
 
 
 def evaluation_points(geometry: Geometry, i: int, eye: np.ndarray) -> Hits:

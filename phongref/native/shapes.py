@@ -132,6 +132,34 @@ class Geometry:
             else:  # pragma: no cover - the parser rejects other types
                 raise TypeError(f"unsupported object {obj!r}")
 
+    def tangents(self, obj: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(∂P/∂u, ∂P/∂v)`` at points ``p`` on objects ``obj`` (spheres, rectangles), float64 ``(n, 3)``.
+
+        Mitsuba's parameterisations: a sphere's ``u = φ/2π``, ``v = θ/π`` give
+        ``2π·r·(−y, x, 0)`` and ``π·r·(z cos φ, z sin φ, −r_xy)`` (local unit
+        coordinates); a rectangle's ``uv = ((x+1)/2, (y+1)/2)`` gives its
+        transform's linear part applied to (2, 0, 0) and (0, 2, 0).
+        """
+        Pu = np.zeros((len(obj), 3))
+        Pv = np.zeros((len(obj), 3))
+        for i in np.unique(obj):
+            rows = np.flatnonzero(obj == i)
+            o = self.objects[int(i)]
+            if isinstance(o, Sphere):
+                q = (p[rows] - np.asarray(o.center, np.float64)) / o.radius
+                rxy = np.hypot(q[:, 0], q[:, 1])
+                phi = np.arctan2(q[:, 1], q[:, 0])
+                Pu[rows] = 2 * np.pi * o.radius * np.stack([-q[:, 1], q[:, 0], np.zeros(len(rows))], axis=1)
+                Pv[rows] = np.pi * o.radius * np.stack([q[:, 2] * np.cos(phi), q[:, 2] * np.sin(phi), -rxy],
+                                                       axis=1)
+            elif isinstance(o, Rectangle):
+                m = o.matrix()[:3, :3]
+                Pu[rows] = m @ np.array([2.0, 0.0, 0.0])
+                Pv[rows] = m @ np.array([0.0, 2.0, 0.0])
+            else:  # pragma: no cover - the parser refuses bump maps on meshes
+                raise TypeError(f"no tangents for {o!r}")
+        return Pu, Pv
+
     def mesh(self, i: int) -> _MeshPrep:
         """Object ``i``, a mesh, as prepared for ray casting."""
         return self._prep[i]
@@ -257,9 +285,11 @@ class Geometry:
         """Whether anything lies on ``o + t·d`` for ``0 < t < t_max`` (shadow rays).
 
         ``start`` is the object each ray leaves from, when known. Spheres and
-        rectangles are convex or flat: a ray leaving one towards the side its
-        normal faces cannot meet it again, so that object is skipped for those
-        rays (compacting them out when they are many). A mesh is not convex:
+        rectangles are convex or flat: a ray leaving a rectangle, or leaving a
+        sphere outwards, cannot meet it again, so that object is skipped for
+        those rays (compacting them out when they are many); a ray leaving a
+        sphere inwards (a light below a bumped surface's own plane) is traced
+        against it. A mesh is not convex:
         its shadow rays are traced against it too (any hit, through its BVH).
         """
         blocked = np.zeros(np.broadcast_shapes(o.shape, d.shape)[:-1], dtype=bool)
@@ -269,6 +299,8 @@ class Geometry:
                 continue
             if start is not None:
                 own = start == i
+                if isinstance(obj, Sphere):  # only a ray leaving it outwards cannot meet it again
+                    own &= dot(o - self._prep[i][0], d) >= 0
                 if own.mean() > 0.25:
                     rest = np.flatnonzero(~own)
                     ti = self._intersect(i, vec_take(o, rest), vec_take(d, rest))[0]

@@ -12,7 +12,7 @@ import numpy as np
 
 from phongref.scene import Bitmap, Checkerboard, Texture
 
-__all__ = ["LUMINANCE", "evaluate", "evaluate_scalar"]
+__all__ = ["LUMINANCE", "evaluate", "evaluate_scalar", "height_gradient", "texel_cell"]
 
 f32 = np.float32
 #: Mitsuba's luminance weights (a scalar coefficient read from an RGB texture).
@@ -65,3 +65,38 @@ def evaluate(tex: Texture, uv: np.ndarray) -> np.ndarray:
 def evaluate_scalar(tex: Texture, uv: np.ndarray) -> np.ndarray:
     """A scalar coefficient from a texture: the luminance of its RGB (Mitsuba's weights), ``(N,)``."""
     return (evaluate(tex, uv).astype(np.float64) @ LUMINANCE).astype(f32)
+
+
+def height_gradient(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
+    """``(∂h/∂u, ∂h/∂v)`` of a bitmap's luminance at each uv, ``(N, 2)`` float64.
+
+    The derivative of the bilinear interpolant inside its texel cell (as
+    Mitsuba's ``eval_1_grad``), times the uv scaling; 0 for ``nearest``.
+    """
+    if tex.filter == "nearest":
+        return np.zeros((uv.shape[0], 2))
+    h, w = tex.data.shape[:2]
+    lum = tex.data.astype(np.float64) @ LUMINANCE
+    u = uv[:, 0].astype(f32) * f32(tex.scale[0])
+    v = uv[:, 1].astype(f32) * f32(tex.scale[1])
+    x, y = u * f32(w) - f32(0.5), v * f32(h) - f32(0.5)
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0).astype(np.float64), (y - y0).astype(np.float64)
+    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+    xa, xb = _wrap(x0, w, tex.wrap), _wrap(x0 + 1, w, tex.wrap)
+    ya, yb = _wrap(y0, h, tex.wrap), _wrap(y0 + 1, h, tex.wrap)
+    a, b, c, d = lum[ya, xa], lum[ya, xb], lum[yb, xa], lum[yb, xb]
+    du = ((1 - fy) * (b - a) + fy * (d - c)) * (w * tex.scale[0])
+    dv = ((1 - fx) * (c - a) + fx * (d - b)) * (h * tex.scale[1])
+    return np.stack([du, dv], axis=1)
+
+
+def texel_cell(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
+    """The bilinear cell of each uv, as one number (a label: the gradient jumps between cells), ``(N,)``.
+
+    ``floor(u'·W − ½) mod 4096 + 4096·(floor(v'·H − ½) mod 4096)``, exact in float32.
+    """
+    h, w = tex.data.shape[:2]
+    x = np.floor(uv[:, 0].astype(f32) * f32(tex.scale[0]) * f32(w) - f32(0.5)).astype(np.int64)
+    y = np.floor(uv[:, 1].astype(f32) * f32(tex.scale[1]) * f32(h) - f32(0.5)).astype(np.int64)
+    return (np.mod(x, 4096) + 4096 * np.mod(y, 4096)).astype(np.int32)

@@ -19,6 +19,7 @@ from phongref.scene.model import (
     SHADING_MODES,
     Attenuation,
     Bitmap,
+    Bump,
     Camera,
     Checkerboard,
     DepthCue,
@@ -44,5 +45,5 @@ __all__ = [
     "OBJECT_TYPES", "Object", "PointLight", "RESERVED_OBJECT_TYPES", "RGB", "Rectangle",
     "RenderSettings", "Scene", "Sphere", "Vec3", "MAX_FILE_BYTES", "TOP_LEVEL_KEYS", "load_scene",
     "parse_scene", "tomllib", "MeshObject", "SHADING_MODES", "Checkerboard", "Bitmap", "Texture",
-    "is_texture",
+    "is_texture", "Bump",
 ]

@@ -32,6 +32,7 @@ __all__ = [
     "Checkerboard",
     "Bitmap",
     "Texture",
+    "Bump",
     "is_texture",
     "Sphere",
     "Rectangle",
@@ -209,6 +210,21 @@ class Bitmap:
 Texture = Checkerboard | Bitmap
 
 
+@dataclass(frozen=True)
+class Bump:
+    """Blinn's bump mapping (1978): a height field ``F = scale·h(u, v)`` displacing the surface along
+    its normal.
+
+    ``height`` is read raw (no sRGB decode); a scalar height is the
+    luminance of its texels. Only the normal is perturbed
+    (:func:`phongref.models.blinn_bump_normal`), from F's derivatives.
+    """
+
+    height: Bitmap
+    scale: float
+    type: Literal["bump"] = "bump"
+
+
 def is_texture(value: object) -> bool:
     """Whether a material field holds a texture rather than a constant."""
     return isinstance(value, Checkerboard | Bitmap)
@@ -227,6 +243,7 @@ class Material:
     Od: RGB | Texture = (1.0, 1.0, 1.0)
     Os: RGB | Texture = (1.0, 1.0, 1.0)
     lobe: Literal["phong", "blinn"] = "phong"
+    bump: Bump | None = None
 
     #: The fields that may hold a texture: colours, then scalars.
     TEXTURABLE_COLOURS = ("ki", "Od", "Os")

@@ -37,6 +37,7 @@ from phongref.scene.model import (
     SHADING_MODES,
     Attenuation,
     Bitmap,
+    Bump,
     Camera,
     Checkerboard,
     DepthCue,
@@ -353,6 +354,34 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
     return out
 
 
+def _parse_bump(t: _Table) -> Bump:
+    """``bump = { bitmap = "heights.png", scale = 0.02, filter, wrap, tiling = [su, sv] }``."""
+    from phongref.scene.textures import load_texture
+
+    b = t.table("bump")
+    if not b.has("bitmap"):
+        raise b.error("bitmap", "a bump map needs a height image (bitmap = \"file.png\"); "
+                      "procedural heights are not implemented yet")
+    name = b.string("bitmap")
+    if not name.strip():
+        raise b.error("bitmap", "an empty file name; give the height image's path")
+    base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
+    path = Path(name) if Path(name).is_absolute() else base / name
+    scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
+    filter_ = b.string("filter", "bilinear", choices=TEXTURE_FILTERS)
+    wrap = b.string("wrap", "repeat", choices=TEXTURE_WRAPS)
+    tiling = b.raw("tiling", [1.0, 1.0])
+    if not isinstance(tiling, list) or len(tiling) != 2:
+        raise b.error("tiling", f"must be an array of 2 numbers (u, v), got {_type_name(tiling)}")
+    tiling = tuple(_check_number(v, b, f"tiling[{i}]", None, True, MAX_COORD) for i, v in enumerate(tiling))
+    try:
+        data = load_texture(path, raw=True)
+    except PhongrefError as exc:
+        raise b.error("bitmap", str(exc)) from None
+    b.finish()
+    return Bump(Bitmap(str(path), data, filter_, wrap, tiling), float(scale))  # type: ignore[arg-type]
+
+
 def _parse_material(name: str, t: _Table) -> Material:
     def colour(key: str, default):
         return _parse_texture(t, key, False) if isinstance(t.data.get(key), dict) else t.rgb(key, default)
@@ -372,6 +401,7 @@ def _parse_material(name: str, t: _Table) -> Material:
         Od=colour("Od", [1.0, 1.0, 1.0]),
         Os=colour("Os", [1.0, 1.0, 1.0]),
         lobe=t.string("lobe", "phong", choices=LOBES),  # type: ignore[arg-type]
+        bump=_parse_bump(t) if t.has("bump") else None,
     )
     t.finish()
     if mat.n < MIN_LENGTH:  # float32 would round it to 0, and x^0 = 1 everywhere
@@ -531,6 +561,16 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
     if not objects:
         raise top.error("objects", "a scene needs at least one object")
     for i, obj in enumerate(objects):
+        if materials[obj.material].bump is not None and isinstance(obj, MeshObject):
+            raise SceneError(source, f"objects[{i}].material",
+                             f"material {obj.material!r} is bump-mapped; bump mapping is implemented for "
+                             f"spheres and rectangles, not yet for meshes")
+        if (materials[obj.material].bump is not None and isinstance(obj, Rectangle)
+                and np.linalg.det(obj.matrix()[:3, :3]) < 0):
+            raise SceneError(source, f"objects[{i}].transform",
+                             f"mirrors the rectangle, and material {obj.material!r} is bump-mapped: "
+                             f"Mitsuba's bumpmap leaves a mirrored rectangle unlit (its perturbed frame "
+                             f"faces away); use a transform without a mirror (a 180° rotation turns it over)")
         textured = materials[obj.material].textures
         if textured and isinstance(obj, MeshObject) and obj.uvs is None:
             raise SceneError(source, f"objects[{i}].material",

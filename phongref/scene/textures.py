@@ -28,8 +28,12 @@ def srgb_to_linear(v: np.ndarray) -> np.ndarray:
     return np.asarray(colour.cctf_decoding(np.asarray(v, np.float64), function="sRGB"))
 
 
-def load_texture(path: str | Path) -> np.ndarray:
-    """A texture file as ``(H, W, 3)`` float32 linear RGB; one line naming the file on any problem."""
+def load_texture(path: str | Path, raw: bool = False) -> np.ndarray:
+    """A texture file as ``(H, W, 3)`` float32 linear RGB; one line naming the file on any problem.
+
+    ``raw``: an 8-bit PNG's values are taken as they are (``code/255``), not
+    sRGB-decoded (height maps, as Mitsuba's ``raw`` bitmaps).
+    """
     path = Path(path)
     if not path.is_file():
         raise PhongrefError(f"{path}: no such texture file")
@@ -52,7 +56,7 @@ def load_texture(path: str | Path) -> np.ndarray:
         except PhongrefError as refused:
             data = _rgba_exr(path, refused)
     elif suffix == ".png":
-        data = _read_png(path)
+        data = _read_png(path, raw)
     else:
         raise PhongrefError(f"{path}: unknown texture format (phongref reads 8-bit .png and .exr)")
     if not np.isfinite(data).all() or (data < 0).any():
@@ -78,7 +82,7 @@ def _rgba_exr(path: Path, refused: PhongrefError) -> np.ndarray:
         raise refused from None
 
 
-def _read_png(path: Path) -> np.ndarray:
+def _read_png(path: Path, raw: bool = False) -> np.ndarray:
     import png
 
     try:
@@ -98,5 +102,5 @@ def _read_png(path: Path) -> np.ndarray:
         raise PhongrefError(f"{path}: not a readable PNG image ({type(exc).__name__})") from None
     colour_planes = 3 if planes >= 3 else 1
     texels = texels[..., :colour_planes]
-    linear = srgb_to_linear(texels / 255.0)
+    linear = texels / 255.0 if raw else srgb_to_linear(texels / 255.0)
     return np.repeat(linear, 3, axis=-1) if colour_planes == 1 else linear

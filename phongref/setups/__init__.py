@@ -20,7 +20,7 @@ _ORDER = (
     "teapot_flat", "teapot_gouraud", "teapot", "mesh_shadows",
     "problem_mach_bands", "problem_highlights", "problem_silhouette", "problem_perspective",
     "problem_orientation", "problem_t_junction", "problem_vertex_normals",
-    "texture_checkerboard", "texture_teapot",
+    "texture_checkerboard", "texture_teapot", "bump_plane_sphere",
 )
 
 

@@ -6,11 +6,17 @@ The class is defined against the current variant's base classes, so
 
 from __future__ import annotations
 
+import weakref
+
 from phongref.mitsuba.props import colour as _colour
 
-__all__ = ["NAME", "define"]
+__all__ = ["NAME", "define", "REGISTRY"]
 
 NAME = "classic_phong"
+
+#: Every classic_phong built with a ``phongref_token``, by token: the ``classic`` integrator finds the
+#: BSDF nested in a ``bumpmap`` through it (``bumpmap`` does not forward ``eval_attribute``).
+REGISTRY: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
 
 
 def define() -> type:
@@ -58,6 +64,9 @@ def define() -> type:
             self.Od = _param(props, "Od", 1.0, colour=True)
             self.Os = _param(props, "Os", 1.0, colour=True)
             self.lobe = props.get("lobe", "phong")
+            token = props.get("phongref_token", "")
+            if token:
+                REGISTRY[token] = self
             if self.lobe not in ("phong", "blinn"):
                 raise ValueError(f"classic_phong: lobe must be 'phong' or 'blinn', got {self.lobe!r}")
             flags = (mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide

@@ -78,6 +78,16 @@ def define() -> type:
             self.label_meshes = set(filter(None, str(props.get("label_meshes", "")).split(",")))
             self.baked = {mode: set(filter(None, str(props.get(f"{mode}_meshes", "")).split(",")))
                           for mode in ("flat", "gouraud")}
+            # Bump-mapped materials: bumpmap BSDF id → the token of the classic_phong nested in it.
+            self.bump_tokens = dict(item.split("=", 1) for item in
+                                    filter(None, str(props.get("bump_bsdfs", "")).split(",")))
+            self._bumps = []  # (bumpmap BSDF, its classic_phong), found when a render starts
+            # Bump-mapped shapes: shape id → (W, H, su, sv) of the height map, for the cell label.
+            self.bump_cells = {}
+            for item in filter(None, str(props.get("bump_cells", "")).split(",")):
+                key, dims = item.split("=", 1)
+                w, h, su, sv = dims.split(":")
+                self.bump_cells[key] = (int(w), int(h), float(su), float(sv))
 
         def _lights(self, scene):
             # Only delta emitters are lights: the area emitters of flat and Gouraud meshes only
@@ -125,14 +135,31 @@ def define() -> type:
                 obj = dr.select(hit, index, obj)
                 if shape.id() in self.label_meshes:  # Mitsuba's rectangle is a mesh too: not these
                     prim = dr.select(hit, mi.Float(si.prim_index), prim)
+                if shape.id() in self.bump_cells:  # the height map's bilinear cell (see native labels)
+                    w, h, su, sv = self.bump_cells[shape.id()]
+                    x = dr.floor(si.uv.x * su * w - 0.5)
+                    y = dr.floor(si.uv.y * sv * h - 0.5)
+                    cell = (x - 4096 * dr.floor(x / 4096)) + 4096 * (y - 4096 * dr.floor(y / 4096))
+                    prim = dr.select(hit, cell, prim)
             return [obj, prim] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
                                   for j in range(self.label_lights)]
 
         def _radiance(self, scene, si, bsdf, valid):
             """The local model at ``si`` (emission, ambient, lights, depth cueing) and the light labels."""
             ctx = mi.BSDFContext()
-            L = bsdf.eval_attribute_3("ki", si, valid)
-            L += self.Ia * bsdf.eval_attribute_1("ka", si, valid) * bsdf.eval_attribute_3("Od", si, valid)
+            # bumpmap does not answer attributes (0 in llvm, an error in scalar): its nested BSDF does.
+            source = bsdf
+            if not dr.is_jit_v(mi.Float):
+                source = next((c for b, c in self._bumps if bsdf is not None and bsdf.id() == b.id()), bsdf)
+            ki = source.eval_attribute_3("ki", si, valid)
+            ka = source.eval_attribute_1("ka", si, valid)
+            Od = source.eval_attribute_3("Od", si, valid)
+            for bump, classic in self._bumps if dr.is_jit_v(mi.Float) else ():
+                own = valid & (bsdf == mi.BSDFPtr(bump))
+                ki = dr.select(own, classic.eval_attribute_3("ki", si, own), ki)
+                ka = dr.select(own, classic.eval_attribute_1("ka", si, own), ka)
+                Od = dr.select(own, classic.eval_attribute_3("Od", si, own), Od)
+            L = ki + self.Ia * ka * Od
             seen = {}
             for emitter in self._lights(scene):
                 contrib, sees = self._light(scene, emitter, si, bsdf, ctx, valid)
@@ -188,7 +215,19 @@ def define() -> type:
                 self._rendering = not outer
 
         def bake(self, scene) -> None:
-            """Store the model's radiance at the evaluation points of every flat and Gouraud mesh."""
+            """Store the model's radiance at the evaluation points of every flat and Gouraud mesh.
+
+            Also finds the classic BSDF nested in each bump-mapped material.
+            """
+            from phongref.mitsuba.bsdfs.classic_phong import REGISTRY
+
+            self._bumps = []
+            seen_ids = set()
+            for shape in scene.shapes():
+                bsdf = shape.bsdf()
+                if bsdf is not None and bsdf.id() in self.bump_tokens and bsdf.id() not in seen_ids:
+                    seen_ids.add(bsdf.id())
+                    self._bumps.append((bsdf, REGISTRY[self.bump_tokens[bsdf.id()]]))
             for shape in scene.shapes():
                 for mode, attribute in (("flat", "face_color"), ("gouraud", "vertex_color")):
                     if shape.id() in self.baked[mode]:

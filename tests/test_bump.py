@@ -1,0 +1,125 @@
+"""Blinn's bump mapping: the perturbed normal against Blinn's formula written out, both renderers, misuse."""
+
+import math
+
+import numpy as np
+import png
+import pytest
+
+from phongref import SceneError, parse_scene
+from phongref.compare import compare_samples
+from phongref.mitsuba.render import render_mitsuba_samples
+from phongref.native import render_samples
+from phongref.native.camera import primary_rays
+from phongref.native.materials import ShadingTables
+from phongref.native.shading import bumped
+from phongref.native.shapes import Geometry
+
+# A ramp of 5 texels, codes 0, 50, …, 200 (raw): bilinear inside is h(u) = (50/255)·(5u − ½), slope 250/255.
+RAMP_SLOPE = 250 / 255
+
+
+@pytest.fixture
+def ramp(tmp_path):
+    path = tmp_path / "ramp.png"
+    png.from_array(np.array([[0, 50, 100, 150, 200]] * 3, np.uint8), "L").save(str(path))
+    return str(path)
+
+
+def scene(objects, bump, size=(40, 30), spp=1, lights=None):
+    return parse_scene({
+        "render": {"width": size[0], "height": size[1], "spp": spp}, "ambient": [0.2, 0.2, 0.2],
+        "camera": {"origin": [0.1, 0.4, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
+        "lights": lights or [{"type": "point", "position": [-2.0, 3.0, 4.0], "intensity": [1.0, 1.0, 1.0]}],
+        "materials": {"m": {"ka": 0.2, "kd": 0.6, "ks": 0.4, "n": 20.0, **({"bump": bump} if bump else {})}},
+        "objects": objects}, "<bump test>")
+
+
+def hits_of(s):
+    geometry, tables = Geometry(s), ShadingTables.from_scene(s)
+    o, d = primary_rays(s.camera, s.render.width, s.render.height, 1)
+    _, hits = geometry.trace(o, d, want_uv=True)
+    return hits, bumped(hits, tables, geometry)
+
+
+def blinn(n, Pu, Pv, Fu, Fv):
+    """Blinn 1978: N' = N + [Fu (N × Pv) − Fv (N × Pu)]/|N|, N = |Pu × Pv|·n."""
+    N = np.linalg.norm(np.cross(Pu, Pv)) * n
+    Np = N + (Fu * np.cross(N, Pv) - Fv * np.cross(N, Pu)) / np.linalg.norm(N)
+    return Np / np.linalg.norm(Np)
+
+
+def inside(uv):  # away from the ramp's ends, where clamping makes h constant
+    return (uv[:, 0] > 0.12) & (uv[:, 0] < 0.88)
+
+
+def test_the_bumped_normal_of_a_plane_is_blinns(ramp):
+    scale = 0.3
+    rect = {"type": "rectangle", "material": "m", "transform": [{"scale": [1.5, 1.2, 1.0]},
+                                                                  {"rotate": [1.0, 0.0, 0.0], "angle": -40.0}]}
+    s = scene([rect], {"bitmap": ramp, "scale": scale, "wrap": "clamp"})
+    hits, out = hits_of(s)
+    ok = inside(hits.uv)
+    assert ok.sum() > 100
+    c, sn = math.cos(math.radians(-40)), math.sin(math.radians(-40))
+    R = np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])
+    Pu, Pv = R @ np.array([3.0, 0, 0]), R @ np.array([0, 2.4, 0])  # uv = ((x+1)/2, (y+1)/2)
+    n = R @ np.array([0.0, 0.0, 1.0])
+    expected = blinn(n, Pu, Pv, scale * RAMP_SLOPE, 0.0)  # dF/du = scale · slope
+    assert np.abs(out.ns[ok] - expected).max() < 2e-6
+
+
+def test_the_bumped_normal_of_a_sphere_is_blinns(ramp):
+    scale, r = 0.2, 1.1
+    s = scene([{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": r, "material": "m"}],
+              {"bitmap": ramp, "scale": scale, "wrap": "clamp"})
+    hits, out = hits_of(s)
+    ok = np.flatnonzero(inside(hits.uv))
+    assert ok.size > 100
+    worst = 0.0
+    for i in ok[::7]:
+        q = hits.p[i].astype(float) / r
+        phi, rxy = math.atan2(q[1], q[0]), math.hypot(q[0], q[1])
+        Pu = 2 * math.pi * r * np.array([-q[1], q[0], 0.0])  # u = φ/2π
+        Pv = math.pi * r * np.array([q[2] * math.cos(phi), q[2] * math.sin(phi), -rxy])  # v = θ/π from +z
+        expected = blinn(q / np.linalg.norm(q), Pu, Pv, scale * RAMP_SLOPE, 0.0)
+        worst = max(worst, float(np.abs(out.ns[i] - expected).max()))
+    assert worst < 5e-6, worst
+
+
+def test_a_constant_height_changes_nothing(tmp_path):
+    path = tmp_path / "flat.png"
+    png.from_array(np.full((4, 4), 77, np.uint8), "L").save(str(path))
+    ball = [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}]
+    a = render_samples(scene(ball, {"bitmap": str(path), "scale": 0.5}))
+    b = render_samples(scene(ball, None))
+    assert np.abs(a.samples - b.samples).max() < 5e-6  # the normal rounded once more: (R·V)^20 amplifies it
+
+
+@pytest.mark.parametrize("objects", [
+    [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}],
+    [{"type": "rectangle", "material": "m", "transform": [{"scale": 2.0}, {"rotate": [1.0, 0.0, 0.0], "angle": -70.0}]}],
+], ids=["sphere", "rectangle"])
+def test_native_equals_mitsubas_bumpmap(tmp_path, objects):
+    rng = np.random.default_rng(5)
+    path = tmp_path / "h.png"
+    png.from_array(rng.integers(0, 256, (12, 12)).astype(np.uint8), "L").save(str(path))
+    s = scene(objects, {"bitmap": str(path), "scale": 0.02, "tiling": [2.0, 1.0]}, size=(48, 36), spp=4)
+    c = compare_samples("bump", render_samples(s), render_mitsuba_samples(s), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+
+
+@pytest.mark.parametrize("bump, obj, key, words", [
+    ({"bitmap": "/no/such.png"}, None, "materials.m.bump.bitmap", "no such texture file"),
+    ({"procedural": "sine"}, None, "materials.m.bump.bitmap", "not implemented yet"),
+    ({"bitmap": "RAMP", "scale": "big"}, None, "materials.m.bump.scale", ""),
+    ({"bitmap": "RAMP"}, {"type": "mesh", "material": "m", "generate": {"kind": "grid"}}, "objects[0].material",
+     "not yet for meshes"),
+    ({"bitmap": "RAMP"}, {"type": "rectangle", "material": "m", "transform": [{"scale": [-1.0, 1.0, 1.0]}]},
+     "objects[0].transform", "mirror"),
+])
+def test_bad_bump_maps_are_one_error_naming_the_key(ramp, bump, obj, key, words):
+    bump = {k: (ramp if v == "RAMP" else v) for k, v in bump.items()}
+    with pytest.raises(SceneError) as info:
+        scene([obj or {"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}], bump)
+    assert info.value.key == key and words in str(info.value) and "\n" not in str(info.value), str(info.value)

@@ -277,11 +277,14 @@ def blinn_bump_normal(n: ArrayLike, Pu: ArrayLike, Pv: ArrayLike, Fu: ArrayLike,
     """Blinn's perturbed normal ``N' = N + [Fu·(N × Pv) − Fv·(N × Pu)]/|N|`` (Blinn 1978, eq. 5).
 
     The surface ``P(u, v)`` is displaced by ``F(u, v)`` along its unit normal
-    ``n``; to first order in F its new normal is ``N'``, with ``N = |Pu × Pv|·n``
-    (the surface's own normal, of the length Blinn's ``Pu × Pv`` has) and
-    ``Fu, Fv`` the derivatives of F. ``Pu, Pv`` are the surface's tangents
-    ``∂P/∂u, ∂P/∂v`` (``(..., 3)``), ``Fu, Fv`` shape ``(...)``. Returns the
-    unit ``N'``.
+    ``n``: ``P' = P + F·n``. To first order in F (Blinn's approximation) its
+    normal is ``P'u × P'v = Pu × Pv + Fu·(n × Pv) − Fv·(n × Pu)``: Blinn's
+    formula with ``N = Pu × Pv``, written with ``n`` so that it also holds
+    where ``Pu × Pv`` points against the surface's normal (a sphere's uv, as
+    Mitsuba defines it, does; Blinn's N/|N| is then ``−n``). ``Pu, Pv`` are the
+    tangents ``∂P/∂u, ∂P/∂v`` (``(..., 3)``), ``Fu, Fv`` shape ``(...)``.
+    Returns the unit ``N'`` (oriented as ``Pu × Pv``; the caller turns it to
+    the surface's side).
 
     Examples
     --------
@@ -290,6 +293,5 @@ def blinn_bump_normal(n: ArrayLike, Pu: ArrayLike, Pv: ArrayLike, Fu: ArrayLike,
     """
     n, Pu, Pv = (np.asarray(a, dtype=np.float64) for a in (n, Pu, Pv))
     Fu, Fv = np.asarray(Fu, dtype=np.float64)[..., None], np.asarray(Fv, dtype=np.float64)[..., None]
-    area = np.linalg.norm(np.cross(Pu, Pv), axis=-1, keepdims=True)
-    N = area * n + Fu * np.cross(n, Pv) - Fv * np.cross(n, Pu)
+    N = np.cross(Pu, Pv) + Fu * np.cross(n, Pv) - Fv * np.cross(n, Pu)
     return N / np.linalg.norm(N, axis=-1, keepdims=True)

@@ -69,22 +69,38 @@ def test_the_bumped_normal_of_a_plane_is_blinns(ramp):
     assert np.abs(out.ns[ok] - expected).max() < 2e-6
 
 
-def test_the_bumped_normal_of_a_sphere_is_blinns(ramp):
-    scale, r = 0.2, 1.1
+def test_the_bumped_normal_of_a_sphere_is_that_of_the_displaced_sphere(ramp):
+    # Independent of Blinn's algebra: the normal of P + F·n by finite differences of the displaced
+    # surface itself, P(u, v) = r·(sin θ cos φ, sin θ sin φ, cos θ), φ = 2πu, θ = πv (Mitsuba's uv).
+    # Blinn keeps the first order in F: with a small F the two agree closely, and the bump's tilt is
+    # much larger than their difference (so a wrong sign or frame would show).
+    scale, r = 0.002, 1.1
     s = scene([{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": r, "material": "m"}],
               {"bitmap": ramp, "scale": scale, "wrap": "clamp"})
     hits, out = hits_of(s)
     ok = np.flatnonzero(inside(hits.uv))
     assert ok.size > 100
-    worst = 0.0
+
+    def displaced(u, v):
+        n = np.array([math.sin(math.pi * v) * math.cos(2 * math.pi * u),
+                      math.sin(math.pi * v) * math.sin(2 * math.pi * u), math.cos(math.pi * v)])
+        height = (50 / 255) * (5 * u - 0.5)  # the ramp's bilinear interpolant, inside
+        return r * n + scale * height * n
+
+    worst_error, smallest_tilt = 0.0, math.inf
     for i in ok[::7]:
-        q = hits.p[i].astype(float) / r
-        phi, rxy = math.atan2(q[1], q[0]), math.hypot(q[0], q[1])
-        Pu = 2 * math.pi * r * np.array([-q[1], q[0], 0.0])  # u = φ/2π
-        Pv = math.pi * r * np.array([q[2] * math.cos(phi), q[2] * math.sin(phi), -rxy])  # v = θ/π from +z
-        expected = blinn(q / np.linalg.norm(q), Pu, Pv, scale * RAMP_SLOPE, 0.0)
-        worst = max(worst, float(np.abs(out.ns[i] - expected).max()))
-    assert worst < 5e-6, worst
+        u, v = (float(x) for x in hits.uv[i])
+        e = 1e-5
+        du = (displaced(u + e, v) - displaced(u - e, v)) / (2 * e)
+        dv = (displaced(u, v + e) - displaced(u, v - e)) / (2 * e)
+        truth = np.cross(du, dv)
+        n0 = hits.ns[i].astype(float)
+        truth *= np.sign(truth @ n0)
+        truth /= np.linalg.norm(truth)
+        tilt = np.linalg.norm(truth - n0)
+        worst_error = max(worst_error, float(np.linalg.norm(out.ns[i] - truth)) / tilt)
+        smallest_tilt = min(smallest_tilt, tilt)
+    assert smallest_tilt > 1e-4 and worst_error < 0.02, (worst_error, smallest_tilt)
 
 
 def test_a_constant_height_changes_nothing(tmp_path):

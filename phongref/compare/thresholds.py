@@ -147,6 +147,10 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
     # (Embree's, up to ~6e-5 off where a triangle projects small); the texture's gradient scales that.
     # Blinn's perturbation grows without bound where a parameterization degenerates (a sphere's
     # poles, dp_du → 0): Mitsuba's float32 tangents there against the native float64 ones.
+    # Mitsuba forms a bumped normal from float32 tangents and gradients; a steep bump amplifies them.
+    "bumped": {"max_rel": (1e-4, "a bump-mapped surface: Mitsuba forms the perturbed normal from float32 "
+                                 "tangents and height gradients (measured 1.1e-5 on a strongly bumped "
+                                 "rectangle)")},
     "bumped_sphere": {"max_rel": (1e-3, "a bump-mapped sphere: Blinn's perturbation grows where the "
                                         "sphere's parameterization degenerates at its poles, and Mitsuba "
                                         "forms the tangents in float32 (measured up to 2.1e-4 of the "
@@ -170,8 +174,9 @@ def bitmap_rate(scene) -> float:
     """The finest bitmap of a scene's materials: texels per unit of uv, ``max(scale_u·W, scale_v·H)``."""
     from phongref.scene import Bitmap
 
-    rates = [max(t.scale[0] * t.data.shape[1], t.scale[1] * t.data.shape[0])
-             for m in scene.materials.values() for t in m.textures.values() if isinstance(t, Bitmap)]
+    maps = [t for m in scene.materials.values() for t in m.textures.values() if isinstance(t, Bitmap)]
+    maps += [m.bump.height for m in scene.materials.values() if m.bump is not None]
+    rates = [max(t.scale[0] * t.data.shape[1], t.scale[1] * t.data.shape[0]) for t in maps]
     return max(rates, default=0.0)
 
 
@@ -185,6 +190,8 @@ def scene_traits(scene) -> set[str]:
         traits.add("gouraud")
     if any(scene.materials[o.material].textures for o in meshes):
         traits.add("textured_mesh")
+    if any(scene.materials[o.material].bump is not None for o in scene.objects):
+        traits.add("bumped")
     if any(o.type == "sphere" and scene.materials[o.material].bump is not None for o in scene.objects):
         traits.add("bumped_sphere")
     return traits

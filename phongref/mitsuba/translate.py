@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -227,16 +228,33 @@ def _field(value, colour: bool):
     return Rgb(_t(value)) if colour else value
 
 
-#: The id prefix of a bump-mapped material's copy with its height negated (never a material_id prefix).
-BUMP_FLIPPED = "bumpflip_"
+def _content_hash(value: Any) -> str:
+    """A hash of a material's content that does not depend on where its files lie (images by their texels).
 
+    Identical content gives an identical token, so a stored reference does not change with the checkout.
+    """
+    h = hashlib.sha1()
 
-def _tangents_inward(obj) -> bool:
-    """Whether Mitsuba's ``dp_du × dp_dv`` points against the surface's normal on ``obj``."""
-    if isinstance(obj, Sphere):
-        return True  # u = φ/2π, v = θ/π from +z: Pu × Pv points inward
-    m = obj.matrix()[:3, :3]  # a rectangle: T(2,0,0) × T(0,2,0) = 4·det(T)·T^-T(0,0,1)
-    return bool(np.linalg.det(m) < 0)
+    def feed(v: Any) -> None:
+        if isinstance(v, dict):
+            for k in sorted(v):
+                h.update(repr(k).encode())
+                feed(v[k] if k != "filename" else Path(v[k]).read_bytes())
+        elif isinstance(v, tuple | list):
+            for x in v:
+                feed(x)
+        elif isinstance(v, bytes):
+            h.update(v)
+        elif isinstance(v, Bitmap):
+            feed((v.filter, v.wrap, v.scale))
+            h.update(np.ascontiguousarray(v.data).tobytes())
+        elif hasattr(v, "__dataclass_fields__"):
+            feed(tuple(getattr(v, f) for f in v.__dataclass_fields__))
+        else:
+            h.update(repr(v).encode())
+
+    feed(value)
+    return h.hexdigest()[:16]
 
 
 def translate(scene: Scene) -> dict[str, Any]:
@@ -254,20 +272,16 @@ def translate(scene: Scene) -> dict[str, Any]:
         if mat.bump is None:
             tree[material_id(name)] = classic
             continue
-        # Mitsuba's bumpmap around the classic BSDF; on a surface whose Pu × Pv points against its
-        # normal (a sphere, a mirrored rectangle) Mitsuba's bump is Blinn's with F → −F: that
-        # surface gets a copy with the height negated, so both renderers show the same bumps.
-        for key, sign in ((material_id(name), 1.0), (BUMP_FLIPPED + material_id(name), -1.0)):
-            # Identical content gives an identical token (and a stored reference that does not change).
-            content = repr((classic, mat.bump.height.path, mat.bump.scale)).encode()
-            token = f"{key}@{hashlib.sha1(content).hexdigest()[:16]}"
-            bumps[key] = token
-            tree[key] = {"type": "bumpmap", "nested": {**classic, "phongref_token": token},
-                         "height": {**_texture(mat.bump.height), "raw": True},
-                         "scale": sign * mat.bump.scale, "use_shadowing_function": False,
-                         # Mitsuba mirrors a bumped normal that faces away from the viewer by default;
-                         # phongref turns every normal to the viewer by one rule (the classic BSDF's).
-                         "flip_invalid_normals": False}
+        # Mitsuba's bumpmap around the classic BSDF (the same displacement along the surface's normal).
+        key = material_id(name)
+        token = f"{key}@{_content_hash((classic, mat.bump))}"
+        bumps[key] = token
+        tree[key] = {"type": "bumpmap", "nested": {**classic, "phongref_token": token},
+                     "height": {**_texture(mat.bump.height), "raw": True},
+                     "scale": mat.bump.scale, "use_shadowing_function": False,
+                     # Mitsuba mirrors a bumped normal that faces away from the viewer by default;
+                     # phongref turns every normal to the viewer by one rule (the classic BSDF's).
+                     "flip_invalid_normals": False}
     if bumps:
         tree["integrator"]["bump_bsdfs"] = ",".join(f"{k}={v}" for k, v in bumps.items())
         # Per bump-mapped object, its height map's size and tiling: the integrator labels the cell.
@@ -284,8 +298,6 @@ def translate(scene: Scene) -> dict[str, Any]:
                                  "irradiance": Rgb(_t(light.intensity))}
     for i, obj in enumerate(scene.objects):
         bsdf = Ref(material_id(obj.material))
-        if scene.materials[obj.material].bump is not None and _tangents_inward(obj):
-            bsdf = Ref(BUMP_FLIPPED + material_id(obj.material))
         if isinstance(obj, Sphere):
             tree[f"object_{i}"] = {"type": "sphere", "center": Point(_t(obj.center)),
                                    "radius": float(obj.radius), "bsdf": bsdf}

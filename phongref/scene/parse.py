@@ -341,7 +341,8 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
         if not name.strip():
             raise tex.error("bitmap", "an empty file name; give the texture image's path")
         base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
-        path = Path(name) if Path(name).is_absolute() else base / name
+        # Absolute: Mitsuba reads the file again by its path, whatever the working directory is then.
+        path = (Path(name) if Path(name).is_absolute() else base / name).resolve()
         filter_ = tex.string("filter", "bilinear", choices=TEXTURE_FILTERS)
         wrap = tex.string("wrap", "repeat", choices=TEXTURE_WRAPS)
         scale = scale_of(tex)
@@ -366,7 +367,7 @@ def _parse_bump(t: _Table) -> Bump:
     if not name.strip():
         raise b.error("bitmap", "an empty file name; give the height image's path")
     base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
-    path = Path(name) if Path(name).is_absolute() else base / name
+    path = (Path(name) if Path(name).is_absolute() else base / name).resolve()
     scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
     filter_ = b.string("filter", "bilinear", choices=TEXTURE_FILTERS)
     wrap = b.string("wrap", "repeat", choices=TEXTURE_WRAPS)

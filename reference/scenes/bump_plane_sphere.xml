@@ -8,7 +8,7 @@
         <point name="eye" x="0.0123" y="2.0" z="6.0" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
-        <string name="bump_bsdfs" value="mat_rough_floor=mat_rough_floor@37c1bae66e6772b3,bumpflip_mat_rough_floor=bumpflip_mat_rough_floor@37c1bae66e6772b3,mat_rough_ball=mat_rough_ball@a6d897c2936ab981,bumpflip_mat_rough_ball=bumpflip_mat_rough_ball@a6d897c2936ab981" />
+        <string name="bump_bsdfs" value="mat_rough_floor=mat_rough_floor@2b769b04b2a357bb,mat_rough_ball=mat_rough_ball@663675b7e4d40d43" />
         <string name="bump_cells" value="object_0=64:64:3.0:3.0,object_1=64:64:4.0:2.0" />
     </integrator>
     <sensor type="perspective">
@@ -41,7 +41,7 @@
             <rgb name="Od" value="0.55, 0.6, 0.7" />
             <rgb name="Os" value="1.0, 1.0, 1.0" />
             <string name="lobe" value="phong" />
-            <string name="phongref_token" value="mat_rough_floor@37c1bae66e6772b3" />
+            <string name="phongref_token" value="mat_rough_floor@2b769b04b2a357bb" />
         </bsdf>
         <texture type="bitmap" name="height">
             <string name="filename" value="bump_plane_sphere.texture0.png" />
@@ -56,31 +56,6 @@
         <boolean name="use_shadowing_function" value="false" />
         <boolean name="flip_invalid_normals" value="false" />
     </bsdf>
-    <bsdf type="bumpmap" id="bumpflip_mat_rough_floor">
-        <bsdf type="classic_phong" name="nested">
-            <rgb name="ki" value="0.0, 0.0, 0.0" />
-            <float name="ka" value="0.3" />
-            <float name="kd" value="0.7" />
-            <float name="ks" value="0.0" />
-            <float name="n" value="1.0" />
-            <rgb name="Od" value="0.55, 0.6, 0.7" />
-            <rgb name="Os" value="1.0, 1.0, 1.0" />
-            <string name="lobe" value="phong" />
-            <string name="phongref_token" value="bumpflip_mat_rough_floor@37c1bae66e6772b3" />
-        </bsdf>
-        <texture type="bitmap" name="height">
-            <string name="filename" value="bump_plane_sphere.texture0.png" />
-            <string name="filter_type" value="bilinear" />
-            <string name="wrap_mode" value="repeat" />
-            <transform name="to_uv">
-                <scale x="3.0" y="3.0" />
-            </transform>
-            <boolean name="raw" value="true" />
-        </texture>
-        <float name="scale" value="-0.08" />
-        <boolean name="use_shadowing_function" value="false" />
-        <boolean name="flip_invalid_normals" value="false" />
-    </bsdf>
     <bsdf type="bumpmap" id="mat_rough_ball">
         <bsdf type="classic_phong" name="nested">
             <rgb name="ki" value="0.0, 0.0, 0.0" />
@@ -91,7 +66,7 @@
             <rgb name="Od" value="0.8, 0.35, 0.2" />
             <rgb name="Os" value="1.0, 1.0, 1.0" />
             <string name="lobe" value="phong" />
-            <string name="phongref_token" value="mat_rough_ball@a6d897c2936ab981" />
+            <string name="phongref_token" value="mat_rough_ball@663675b7e4d40d43" />
         </bsdf>
         <texture type="bitmap" name="height">
             <string name="filename" value="bump_plane_sphere.texture0.png" />
@@ -103,31 +78,6 @@
             <boolean name="raw" value="true" />
         </texture>
         <float name="scale" value="0.04" />
-        <boolean name="use_shadowing_function" value="false" />
-        <boolean name="flip_invalid_normals" value="false" />
-    </bsdf>
-    <bsdf type="bumpmap" id="bumpflip_mat_rough_ball">
-        <bsdf type="classic_phong" name="nested">
-            <rgb name="ki" value="0.0, 0.0, 0.0" />
-            <float name="ka" value="0.2" />
-            <float name="kd" value="0.6" />
-            <float name="ks" value="0.5" />
-            <float name="n" value="40.0" />
-            <rgb name="Od" value="0.8, 0.35, 0.2" />
-            <rgb name="Os" value="1.0, 1.0, 1.0" />
-            <string name="lobe" value="phong" />
-            <string name="phongref_token" value="bumpflip_mat_rough_ball@a6d897c2936ab981" />
-        </bsdf>
-        <texture type="bitmap" name="height">
-            <string name="filename" value="bump_plane_sphere.texture0.png" />
-            <string name="filter_type" value="bilinear" />
-            <string name="wrap_mode" value="repeat" />
-            <transform name="to_uv">
-                <scale x="4.0" y="2.0" />
-            </transform>
-            <boolean name="raw" value="true" />
-        </texture>
-        <float name="scale" value="-0.04" />
         <boolean name="use_shadowing_function" value="false" />
         <boolean name="flip_invalid_normals" value="false" />
     </bsdf>
@@ -145,6 +95,6 @@
     <shape type="sphere" id="object_1">
         <point name="center" x="0.0" y="1.0" z="0.0" />
         <float name="radius" value="1.0" />
-        <ref id="bumpflip_mat_rough_ball" name="bsdf" />
+        <ref id="mat_rough_ball" name="bsdf" />
     </shape>
 </scene>

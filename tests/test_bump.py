@@ -129,6 +129,7 @@ def test_native_equals_mitsubas_bumpmap(tmp_path, objects):
     ({"bitmap": "/no/such.png"}, None, "materials.m.bump.bitmap", "no such texture file"),
     ({"procedural": "sine"}, None, "materials.m.bump.bitmap", "not implemented yet"),
     ({"bitmap": "RAMP", "scale": "big"}, None, "materials.m.bump.scale", ""),
+    ({"bitmap": "RAMP", "filter": "nearest"}, None, "materials.m.bump.filter", "would change nothing"),
     ({"bitmap": "RAMP"}, {"type": "mesh", "material": "m", "generate": {"kind": "grid"}}, "objects[0].material",
      "not yet for meshes"),
     ({"bitmap": "RAMP"}, {"type": "rectangle", "material": "m", "transform": [{"scale": [-1.0, 1.0, 1.0]}]},

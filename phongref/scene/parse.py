@@ -370,6 +370,9 @@ def _parse_bump(t: _Table) -> Bump:
     path = (Path(name) if Path(name).is_absolute() else base / name).resolve()
     scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
     filter_ = b.string("filter", "bilinear", choices=TEXTURE_FILTERS)
+    if filter_ == "nearest":
+        raise b.error("filter", "a nearest-filtered height map is flat inside every texel (its slope is 0 "
+                      "everywhere), so the bump map would change nothing; use \"bilinear\"")
     wrap = b.string("wrap", "repeat", choices=TEXTURE_WRAPS)
     tiling = b.raw("tiling", [1.0, 1.0])
     if not isinstance(tiling, list) or len(tiling) != 2:

@@ -28,6 +28,26 @@ def _wrap(i: np.ndarray, n: int, mode: str) -> np.ndarray:
     return np.where(i >= n, 2 * n - 1 - i, i)
 
 
+def _scaled_uv(tex: Texture, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(u', v')``: uv times the texture's scale, in float32 as Mitsuba applies ``to_uv``."""
+    return uv[:, 0].astype(f32) * f32(tex.scale[0]), uv[:, 1].astype(f32) * f32(tex.scale[1])
+
+
+def _cell(tex: Bitmap, u: np.ndarray, v: np.ndarray):
+    """The bilinear cell of each ``(u', v')``: its lower texel corner (unwrapped) and the fractions."""
+    h, w = tex.data.shape[:2]
+    x, y = u * f32(w) - f32(0.5), v * f32(h) - f32(0.5)
+    x0, y0 = np.floor(x), np.floor(y)
+    return x0.astype(np.int64), y0.astype(np.int64), (x - x0).astype(np.float64), (y - y0).astype(np.float64)
+
+
+def _corners(tex: Bitmap, x0: np.ndarray, y0: np.ndarray):
+    """The wrapped texel indices of a cell's four corners: ``xa, xb, ya, yb``."""
+    h, w = tex.data.shape[:2]
+    return (_wrap(x0, w, tex.wrap), _wrap(x0 + 1, w, tex.wrap),
+            _wrap(y0, h, tex.wrap), _wrap(y0 + 1, h, tex.wrap))
+
+
 def _bitmap(tex: Bitmap, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     h, w = tex.data.shape[:2]
     data = tex.data
@@ -35,12 +55,9 @@ def _bitmap(tex: Bitmap, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         x = _wrap(np.floor(u * f32(w)).astype(np.int64), w, tex.wrap)
         y = _wrap(np.floor(v * f32(h)).astype(np.int64), h, tex.wrap)
         return data[y, x]
-    x, y = u * f32(w) - f32(0.5), v * f32(h) - f32(0.5)
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0).astype(np.float64)[:, None], (y - y0).astype(np.float64)[:, None]
-    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
-    xa, xb = _wrap(x0, w, tex.wrap), _wrap(x0 + 1, w, tex.wrap)
-    ya, yb = _wrap(y0, h, tex.wrap), _wrap(y0 + 1, h, tex.wrap)
+    x0, y0, fx, fy = _cell(tex, u, v)
+    fx, fy = fx[:, None], fy[:, None]
+    xa, xb, ya, yb = _corners(tex, x0, y0)
     top = (1 - fx) * data[ya, xa] + fx * data[ya, xb]
     bottom = (1 - fx) * data[yb, xa] + fx * data[yb, xb]
     return (1 - fy) * top + fy * bottom
@@ -50,8 +67,7 @@ def evaluate(tex: Texture, uv: np.ndarray) -> np.ndarray:
     """The texture's RGB at each uv, ``(N, 2)`` → ``(N, 3)`` float32."""
     # In float32, as Mitsuba applies to_uv and finds the cell: a uv exactly on a cell or texel
     # boundary (a uv sphere's vertices are) then falls on the same side in both renderers.
-    u = uv[:, 0].astype(f32) * f32(tex.scale[0])
-    v = uv[:, 1].astype(f32) * f32(tex.scale[1])
+    u, v = _scaled_uv(tex, uv)
     if isinstance(tex, Checkerboard):
         c0 = np.broadcast_to(np.asarray(tex.colour0, np.float64), (3,))
         c1 = np.broadcast_to(np.asarray(tex.colour1, np.float64), (3,))
@@ -77,14 +93,8 @@ def height_gradient(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
         return np.zeros((uv.shape[0], 2))
     h, w = tex.data.shape[:2]
     lum = tex.data.astype(np.float64) @ LUMINANCE
-    u = uv[:, 0].astype(f32) * f32(tex.scale[0])
-    v = uv[:, 1].astype(f32) * f32(tex.scale[1])
-    x, y = u * f32(w) - f32(0.5), v * f32(h) - f32(0.5)
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0).astype(np.float64), (y - y0).astype(np.float64)
-    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
-    xa, xb = _wrap(x0, w, tex.wrap), _wrap(x0 + 1, w, tex.wrap)
-    ya, yb = _wrap(y0, h, tex.wrap), _wrap(y0 + 1, h, tex.wrap)
+    x0, y0, fx, fy = _cell(tex, *_scaled_uv(tex, uv))
+    xa, xb, ya, yb = _corners(tex, x0, y0)
     a, b, c, d = lum[ya, xa], lum[ya, xb], lum[yb, xa], lum[yb, xb]
     du = ((1 - fy) * (b - a) + fy * (d - c)) * (w * tex.scale[0])
     dv = ((1 - fx) * (c - a) + fx * (d - b)) * (h * tex.scale[1])
@@ -96,7 +106,5 @@ def texel_cell(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
 
     ``floor(u'·W − ½) mod 4096 + 4096·(floor(v'·H − ½) mod 4096)``, exact in float32.
     """
-    h, w = tex.data.shape[:2]
-    x = np.floor(uv[:, 0].astype(f32) * f32(tex.scale[0]) * f32(w) - f32(0.5)).astype(np.int64)
-    y = np.floor(uv[:, 1].astype(f32) * f32(tex.scale[1]) * f32(h) - f32(0.5)).astype(np.int64)
+    x, y, _, _ = _cell(tex, *_scaled_uv(tex, uv))
     return (np.mod(x, 4096) + 4096 * np.mod(y, 4096)).astype(np.int32)

@@ -298,6 +298,12 @@ def _parse_depth_cue(t: _Table) -> DepthCue:
     return cue
 
 
+def _scene_relative(t: _Table, name: str) -> Path:
+    """A file named in a scene: as given if absolute, else relative to the scene file (or the cwd)."""
+    base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
+    return Path(name) if Path(name).is_absolute() else base / name
+
+
 TEXTURE_KINDS = ("checkerboard", "bitmap")
 TEXTURE_FILTERS = ("bilinear", "nearest")
 TEXTURE_WRAPS = ("repeat", "clamp", "mirror")
@@ -340,9 +346,8 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
         name = tex.string("bitmap")
         if not name.strip():
             raise tex.error("bitmap", "an empty file name; give the texture image's path")
-        base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
         # Absolute: Mitsuba reads the file again by its path, whatever the working directory is then.
-        path = (Path(name) if Path(name).is_absolute() else base / name).resolve()
+        path = _scene_relative(t, name).resolve()
         filter_ = tex.string("filter", "bilinear", choices=TEXTURE_FILTERS)
         wrap = tex.string("wrap", "repeat", choices=TEXTURE_WRAPS)
         scale = scale_of(tex)
@@ -366,8 +371,7 @@ def _parse_bump(t: _Table) -> Bump:
     name = b.string("bitmap")
     if not name.strip():
         raise b.error("bitmap", "an empty file name; give the height image's path")
-    base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
-    path = (Path(name) if Path(name).is_absolute() else base / name).resolve()
+    path = _scene_relative(t, name).resolve()
     scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
     filter_ = b.string("filter", "bilinear", choices=TEXTURE_FILTERS)
     if filter_ == "nearest":
@@ -497,9 +501,7 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
     try:
         if has_file:
             name = t.string("file")
-            base = Path(t.source).parent if t.source and not t.source.startswith("<") else Path.cwd()
-            path = Path(name) if Path(name).is_absolute() else base / name
-            mesh = meshes.load_mesh(path)
+            mesh = meshes.load_mesh(_scene_relative(t, name))
         else:
             gen = t.table("generate")
             params = {k: v for k, v in gen.data.items() if k != "kind"}

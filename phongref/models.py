@@ -39,6 +39,9 @@ __all__ = [
     "phong_normal",
     "flat_point",
     "blinn_bump_normal",
+    "coordinate_system",
+    "tangent_frame",
+    "normal_map_normal",
 ]
 
 
@@ -295,3 +298,62 @@ def blinn_bump_normal(n: ArrayLike, Pu: ArrayLike, Pv: ArrayLike, Fu: ArrayLike,
     Fu, Fv = np.asarray(Fu, dtype=np.float64)[..., None], np.asarray(Fv, dtype=np.float64)[..., None]
     N = np.cross(Pu, Pv) + Fu * np.cross(n, Pv) - Fv * np.cross(n, Pu)
     return N / np.linalg.norm(N, axis=-1, keepdims=True)
+
+
+def coordinate_system(n: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents ``(s, t)`` completing the unit normal ``n`` to a right-handed frame.
+
+    Duff et al., "Building an Orthonormal Basis, Revisited" (JCGT 6(1),
+    2017), the branchless form Mitsuba uses where a surface has no usable
+    ``dp_du``: with ``σ = ±1`` the sign of ``n_z`` (+1 at 0), ``a = −1/(σ + n_z)``
+    and ``b = n_x·n_y·a``: ``s = (1 + σ·a·n_x², σ·b, −σ·n_x)``,
+    ``t = (b, σ + a·n_y², −n_y)``.
+
+    >>> [v.tolist() for v in coordinate_system([0.0, 0.0, 1.0])]
+    [[1.0, -0.0, -0.0], [-0.0, 1.0, -0.0]]
+    """
+    n = np.asarray(n, dtype=np.float64)
+    x, y, z = n[..., 0], n[..., 1], n[..., 2]
+    sign = np.where(z >= 0, 1.0, -1.0)
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    s = np.stack([1 + sign * a * x * x, sign * b, -sign * x], axis=-1)
+    t = np.stack([b, sign + a * y * y, -y], axis=-1)
+    return s, t
+
+
+def tangent_frame(n: ArrayLike, dp_du: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """The shading frame's tangents ``s = normalize(dp_du − n(n·dp_du))``, ``t = n × s``.
+
+    Gram–Schmidt of the surface's ``∂P/∂u`` against the unit shading normal
+    ``n``: the frame in which a tangent-space normal map is expressed, as
+    Mitsuba 3 builds it (``SurfaceInteraction3f::initialize_sh_frame``), and
+    :func:`coordinate_system` where ``dp_du`` is zero (a sphere's pole). ``t``
+    is ``n × s``, whatever way ``∂P/∂v`` points (it points against it on a
+    sphere, whose ``Pu × Pv`` faces inwards).
+
+    >>> [v.tolist() for v in tangent_frame([0.0, 0.0, 1.0], [2.0, 0.0, 0.5])]
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    """
+    n, dp_du = np.broadcast_arrays(np.asarray(n, np.float64), np.asarray(dp_du, np.float64))
+    s = dp_du - n * np.sum(n * dp_du, axis=-1, keepdims=True)
+    length = np.linalg.norm(s, axis=-1, keepdims=True)
+    zero = np.all(dp_du == 0, axis=-1, keepdims=True)
+    s = np.where(zero, coordinate_system(n)[0], s / np.where(length > 0, length, 1.0))
+    return s, np.cross(n, s)
+
+
+def normal_map_normal(n_l: ArrayLike, s: ArrayLike, t: ArrayLike, n: ArrayLike) -> np.ndarray:
+    """A tangent-space normal map's normal in the world: ``normalize(x·s + y·t + z·n)``.
+
+    ``n_l = 2·rgb − 1`` is the texel's normal in the frame ``(s, t, n)`` of
+    :func:`tangent_frame` (Cohen, Olano & Manocha 1998, "Appearance-preserving
+    simplification"; Mitsuba 3's ``normalmap``). A map of constant
+    (0.5, 0.5, 1) gives ``n`` back.
+
+    >>> normal_map_normal([0.0, 0.0, 1.0], [1, 0, 0], [0, 1, 0], [0, 0, 1]).tolist()
+    [0.0, 0.0, 1.0]
+    """
+    n_l, s, t, n = (np.asarray(a, dtype=np.float64) for a in (n_l, s, t, n))
+    out = n_l[..., :1] * s + n_l[..., 1:2] * t + n_l[..., 2:3] * n
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)

@@ -12,7 +12,7 @@ from phongref.mitsuba.render import render_mitsuba_samples
 from phongref.native import render_samples
 from phongref.native.camera import primary_rays
 from phongref.native.materials import ShadingTables
-from phongref.native.shading import bumped
+from phongref.native.shading import perturbed
 from phongref.native.shapes import Geometry
 
 # A ramp of 5 texels, codes 0, 50, …, 200 (raw): bilinear inside is h(u) = (50/255)·(5u − ½), slope 250/255.
@@ -39,7 +39,7 @@ def hits_of(s):
     geometry, tables = Geometry(s), ShadingTables.from_scene(s)
     o, d = primary_rays(s.camera, s.render.width, s.render.height, 1)
     _, hits = geometry.trace(o, d, want_uv=True)
-    return hits, bumped(hits, tables, geometry)
+    return hits, perturbed(hits, tables, geometry)
 
 
 def blinn(n, Pu, Pv, Fu, Fv):
@@ -127,11 +127,15 @@ def test_native_equals_mitsubas_bumpmap(tmp_path, objects):
 
 @pytest.mark.parametrize("bump, obj, key, words", [
     ({"bitmap": "/no/such.png"}, None, "materials.m.bump.bitmap", "no such texture file"),
-    ({"procedural": "sine"}, None, "materials.m.bump.bitmap", "not implemented yet"),
+    ({"procedural": "wobble"}, None, "materials.m.bump.procedural", "must be one of sine, noise"),
+    ({"procedural": "noise", "frequency": 2.5}, None, "materials.m.bump.frequency[0]", "whole number"),
+    ({"procedural": "sine", "frequency": [0.0, 1.0]}, None, "materials.m.bump.frequency[0]", ""),
+    ({"procedural": "sine", "bitmap": "RAMP"}, None, "materials.m.bump", "exactly one"),
+    ({"procedural": "sine", "scale": 0.1}, None, "materials.m.bump.scale", "unknown key"),
     ({"bitmap": "RAMP", "scale": "big"}, None, "materials.m.bump.scale", ""),
     ({"bitmap": "RAMP", "filter": "nearest"}, None, "materials.m.bump.filter", "would change nothing"),
-    ({"bitmap": "RAMP"}, {"type": "mesh", "material": "m", "generate": {"kind": "grid"}}, "objects[0].material",
-     "not yet for meshes"),
+    ({"bitmap": "RAMP"}, {"type": "mesh", "material": "m", "generate": {"kind": "grid"}, "shading": "flat"},
+     "objects[0].shading", "use shading = \"phong\""),
     ({"bitmap": "RAMP"}, {"type": "rectangle", "material": "m", "transform": [{"scale": [-1.0, 1.0, 1.0]}]},
      "objects[0].transform", "mirror"),
 ])

@@ -175,7 +175,9 @@ def bitmap_rate(scene) -> float:
     from phongref.scene import Bitmap
 
     maps = [t for m in scene.materials.values() for t in m.textures.values() if isinstance(t, Bitmap)]
-    maps += [m.bump.height for m in scene.materials.values() if m.bump is not None]
+    maps += [m.bump.height for m in scene.materials.values()
+             if m.bump is not None and isinstance(m.bump.height, Bitmap)]
+    maps += [m.normal_map for m in scene.materials.values() if m.normal_map is not None]
     rates = [max(t.scale[0] * t.data.shape[1], t.scale[1] * t.data.shape[0]) for t in maps]
     return max(rates, default=0.0)
 
@@ -190,7 +192,7 @@ def scene_traits(scene) -> set[str]:
         traits.add("gouraud")
     if any(scene.materials[o.material].textures for o in meshes):
         traits.add("textured_mesh")
-    if any(scene.materials[o.material].bump is not None for o in scene.objects):
+    if any(scene.materials[o.material].perturbed for o in scene.objects):
         traits.add("bumped")
     if any(o.type == "sphere" and scene.materials[o.material].bump is not None for o in scene.objects):
         traits.add("bumped_sphere")

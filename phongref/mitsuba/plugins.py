@@ -15,11 +15,13 @@ from __future__ import annotations
 
 from phongref.mitsuba.bsdfs import classic_phong
 from phongref.mitsuba.integrators import classic
+from phongref.mitsuba.textures import procedural_height
 
-__all__ = ["register", "BSDF_NAME", "INTEGRATOR_NAME"]
+__all__ = ["register", "BSDF_NAME", "INTEGRATOR_NAME", "HEIGHT_TEXTURE"]
 
 BSDF_NAME = classic_phong.NAME
 INTEGRATOR_NAME = classic.NAME
+HEIGHT_TEXTURE = procedural_height.NAME
 
 
 _registered: set[str] = set()
@@ -35,4 +37,6 @@ def register() -> None:
     bsdf_cls, integrator_cls = classic_phong.define(), classic.define()
     mi.register_bsdf(BSDF_NAME, lambda props: bsdf_cls(props))
     mi.register_integrator(INTEGRATOR_NAME, lambda props: integrator_cls(props))
+    height_cls = procedural_height.define()
+    mi.register_texture(procedural_height.NAME, lambda props: height_cls(props))
     _registered.add(variant)

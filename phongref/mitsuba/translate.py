@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from phongref.mitsuba.plugins import BSDF_NAME, INTEGRATOR_NAME
+from phongref.mitsuba.plugins import BSDF_NAME, HEIGHT_TEXTURE, INTEGRATOR_NAME
 from phongref.scene import (
     Bitmap,
     Checkerboard,
@@ -27,6 +27,7 @@ from phongref.scene import (
     Scene,
     Sphere,
 )
+from phongref.scene.textures import label_cells
 
 __all__ = ["Rgb", "Point", "Vector", "LookAt", "Steps", "Ref", "UvScale", "translate", "to_mitsuba_dict",
            "material_id", "light_id"]
@@ -101,6 +102,8 @@ class MeshData:
     uvs: np.ndarray | None
     bsdf: dict
     emitter: dict | None = None
+    #: The material's id: a perturbed material's BSDF is found by it (the classic integrator).
+    bsdf_id: str = ""
 
 
 #: The mesh attribute that holds a flat mesh's per-face radiance and a Gouraud mesh's per-vertex one.
@@ -222,6 +225,14 @@ def _texture(tex) -> dict[str, Any]:
             "to_uv": UvScale(tex.scale)}
 
 
+def _height(height) -> dict[str, Any]:
+    """A bump's height: a raw bitmap, or phongref's procedural height texture (its analytic gradient)."""
+    if isinstance(height, Bitmap):
+        return {**_texture(height), "raw": True}
+    return {"type": HEIGHT_TEXTURE, "kind": height.kind, "fu": float(height.frequency[0]),
+            "fv": float(height.frequency[1]), "seed": int(height.seed)}
+
+
 def _field(value, colour: bool):
     if isinstance(value, Checkerboard | Bitmap):
         return _texture(value)
@@ -269,26 +280,33 @@ def translate(scene: Scene) -> dict[str, Any]:
             "ks": _field(mat.ks, False), "n": mat.n,
             "Od": _field(mat.Od, True), "Os": _field(mat.Os, True), "lobe": mat.lobe,
         }
-        if mat.bump is None:
+        if not mat.perturbed:
             tree[material_id(name)] = classic
             continue
-        # Mitsuba's bumpmap around the classic BSDF (the same displacement along the surface's normal).
         key = material_id(name)
-        token = f"{key}@{_content_hash((classic, mat.bump))}"
+        token = f"{key}@{_content_hash((classic, mat.bump, mat.normal_map))}"
         bumps[key] = token
-        tree[key] = {"type": "bumpmap", "nested": {**classic, "phongref_token": token},
-                     "height": {**_texture(mat.bump.height), "raw": True},
-                     "scale": mat.bump.scale, "use_shadowing_function": False,
-                     # Mitsuba mirrors a bumped normal that faces away from the viewer by default;
-                     # phongref turns every normal to the viewer by one rule (the classic BSDF's).
-                     "flip_invalid_normals": False}
+        nested = {**classic, "phongref_token": token}
+        # Mitsuba mirrors a perturbed normal that faces away from the viewer by default (both
+        # plugins); phongref turns every normal to the viewer by one rule (the classic BSDF's).
+        common = {"use_shadowing_function": False, "flip_invalid_normals": False}
+        if mat.bump is not None:
+            # Mitsuba's bumpmap around the classic BSDF (the same displacement along the surface's normal).
+            tree[key] = {"type": "bumpmap", "nested": nested, "height": _height(mat.bump.height),
+                         "scale": mat.bump.scale, **common}
+        else:
+            # Mitsuba's normalmap: n_l = 2·rgb − 1 of the raw texel in the shading frame (s, t, n).
+            tree[key] = {"type": "normalmap", "nested": nested,
+                         "normalmap": {**_texture(mat.normal_map), "raw": True}, **common}
     if bumps:
         tree["integrator"]["bump_bsdfs"] = ",".join(f"{k}={v}" for k, v in bumps.items())
-        # Per bump-mapped object, its height map's size and tiling: the integrator labels the cell.
+    cells = label_cells(scene)
+    if cells:
+        # Per object whose normal jumps at texel-cell edges: the map's size, tiling, whether its
+        # cells are nearest texels and whether the object is a mesh. The integrator labels the cell.
         tree["integrator"]["bump_cells"] = ",".join(
-            f"object_{i}={b.height.data.shape[1]}:{b.height.data.shape[0]}:{b.height.scale[0]!r}:"
-            f"{b.height.scale[1]!r}"
-            for i, o in enumerate(scene.objects) if (b := scene.materials[o.material].bump) is not None)
+            f"object_{i}={tex.data.shape[1]}:{tex.data.shape[0]}:{tex.scale[0]!r}:{tex.scale[1]!r}:"
+            f"{int(tex.filter == 'nearest')}:{int(mesh)}" for i, (tex, mesh) in cells.items())
     for i, light in enumerate(scene.lights):
         if isinstance(light, PointLight):
             tree[light_id(i)] = {"type": "point", "position": Point(_t(light.position)),
@@ -309,7 +327,8 @@ def translate(scene: Scene) -> dict[str, Any]:
             emitter = None if attribute is None else {
                 "type": "area", "radiance": {"type": "mesh_attribute", "name": attribute}}
             tree[f"object_{i}"] = MeshData(obj.vertices, obj.faces, obj.normals, obj.uvs,
-                                           dict(tree[material_id(obj.material)]), emitter)
+                                           dict(tree[material_id(obj.material)]), emitter,
+                                           material_id(obj.material))
     return tree
 
 
@@ -358,7 +377,8 @@ def to_mitsuba_dict(tree: dict[str, Any]) -> dict[str, Any]:
     for key, value in tree.items():
         if isinstance(value, MeshData):
             emitter = None if value.emitter is None else mi.load_dict(convert(value.emitter))
-            out[key] = _mesh(key, value, mi.load_dict(convert(value.bsdf)), emitter)
+            bsdf = {**convert(value.bsdf), **({"id": value.bsdf_id} if value.bsdf_id else {})}
+            out[key] = _mesh(key, value, mi.load_dict(bsdf), emitter)
     return out
 
 

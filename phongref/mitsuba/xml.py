@@ -30,7 +30,8 @@ _TAG_BY_KEY = {"integrator": "integrator", "sensor": "sensor", "film": "film",
 #: Tag of a top-level plugin by its type.
 _TAG_BY_TYPE = {"point": "emitter", "directional": "emitter", "sphere": "shape", "rectangle": "shape",
                 "ply": "shape", "classic_phong": "bsdf", "mesh_attribute": "texture",
-                "checkerboard": "texture", "bitmap": "texture", "srgb": "texture", "bumpmap": "bsdf"}
+                "checkerboard": "texture", "bitmap": "texture", "srgb": "texture", "bumpmap": "bsdf",
+                "normalmap": "bsdf", "phongref_height": "texture"}
 
 
 def _num(x: float) -> str:
@@ -118,8 +119,9 @@ def to_xml(tree: dict[str, Any], comment: str | None = None,
             if not mesh_files or key not in mesh_files:
                 raise PhongrefError("exporting a scene with meshes needs write_xml, which writes each "
                                     "mesh as a PLY file beside the XML")
+            # The material by reference: one BSDF, found by its id (a perturbed material's is).
             plugin = {"type": "ply", "filename": mesh_files[key], "face_normals": False,
-                      "bsdf": value.bsdf}
+                      "bsdf": Ref(value.bsdf_id) if value.bsdf_id in tree else value.bsdf}
             if value.emitter is not None:
                 plugin["emitter"] = value.emitter
             _plugin(root, key, plugin, top_level=True)

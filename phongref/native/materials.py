@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from phongref.scene import Bump, Material, Scene, Texture, is_texture
+from phongref.scene import Bitmap, Bump, Material, Scene, Texture, is_texture
 
 __all__ = ["ShadingTables", "gather", "textured"]
 
@@ -35,11 +35,12 @@ class ShadingTables:
     background: np.ndarray
     textures: dict[str, dict[int, Texture]] = field(default_factory=dict)
     bumps: dict[int, Bump] = field(default_factory=dict)  # material id → its bump map
+    normal_maps: dict[int, Bitmap] = field(default_factory=dict)  # material id → its normal map
 
     @property
     def needs_uv(self) -> bool:
-        """Whether any material holds a texture or a bump map (the hits then need their uv)."""
-        return bool(self.textures) or bool(self.bumps)
+        """Whether any material holds a texture, a bump or a normal map (the hits then need their uv)."""
+        return bool(self.textures) or bool(self.bumps) or bool(self.normal_maps)
 
     def has(self, name: str) -> bool:
         """Whether field ``name`` can be non-zero anywhere (a non-zero constant or a texture)."""
@@ -64,7 +65,8 @@ class ShadingTables:
                    blinn=np.array([m.lobe == "blinn" for m in mats], dtype=bool),
                    Ia=np.asarray(scene.ambient, f32),
                    background=np.asarray(scene.render.background, f32), textures=textures,
-                   bumps={i: m.bump for i, m in enumerate(mats) if m.bump is not None})
+                   bumps={i: m.bump for i, m in enumerate(mats) if m.bump is not None},
+                   normal_maps={i: m.normal_map for i, m in enumerate(mats) if m.normal_map is not None})
 
 
 def gather(table: np.ndarray, m: np.ndarray) -> np.ndarray | np.float32:

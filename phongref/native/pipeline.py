@@ -23,6 +23,7 @@ from phongref.native.materials import ShadingTables
 from phongref.native.shading import bake_meshes, shade_hits
 from phongref.native.shapes import Geometry
 from phongref.scene import Scene
+from phongref.scene.textures import label_cells
 
 if TYPE_CHECKING:  # the rasterizer's numba kernels load only when a render asks for it
     from phongref.native.raster import Rasterizer
@@ -65,14 +66,16 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
     lab[:, :LABEL_LIGHTS] = NO_OBJECT
     lab[idx, 0] = hits.obj
     lab[idx, 1] = hits.prim
-    if tables.bumps:
+    cells = label_cells(scene)
+    if cells:
         from phongref.native.textures import texel_cell
 
-        # A bump map's normal jumps between the bilinear cells of its height map: the cell is a label
-        # there (in the triangle's column: like triangle edges, cell edges are everywhere).
-        for mat, bump in tables.bumps.items():
-            rows = np.flatnonzero(hits.material == mat)
-            lab[idx[rows], 1] = texel_cell(bump.height, hits.uv[rows])
+        # A bump map's normal jumps between the bilinear cells of its height map, a nearest normal
+        # map's between its texels: the cell is a label there (in the triangle's column: like
+        # triangle edges, cell edges are everywhere).
+        for i, (tex, mesh) in cells.items():
+            rows = np.flatnonzero(hits.obj == i)
+            lab[idx[rows], 1] = texel_cell(tex, hits.uv[rows], hits.prim[rows] if mesh else None)
     lab[idx, LABEL_LIGHTS:] = seen
     return radiance, lab
 

@@ -44,9 +44,9 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     """
     # The labels' N·L is the surface's own (Mitsuba's classic integrator sees the unperturbed frame).
     label_N = surface_ns = None
-    if tables.bumps and geometry is not None:
+    if (tables.bumps or tables.normal_maps) and geometry is not None:
         label_N, surface_ns = hits.n, hits.ns
-        hits = bumped(hits, tables, geometry)
+        hits = perturbed(hits, tables, geometry)
     m = hits.material
     N, V, P = hits.n, hits.v, hits.p
 
@@ -80,8 +80,8 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             origin = shadow_origins(P, hits.ng, L)
             blocked = shadowed(geometry, origin, light, hits.obj)
         if label_N is not None:
-            # A bumped normal lights a point only where it and the surface's own normal put the
-            # light on the same side (as Mitsuba's bumpmap: cos θ_o in both frames of one sign).
+            # A perturbed normal lights a point only where it and the surface's own normal put the
+            # light on the same side (as Mitsuba's bumpmap and normalmap: cos θ_o in both frames of one sign).
             N_dot_L = N_dot_L * (dot(surface_ns, L) * dot(hits.ns, L) > 0)
         if seen is not None:
             lit = N_dot_L > 0 if label_N is None else dot(label_N, L) > 0
@@ -123,29 +123,48 @@ def _lobe_cosine(N_dot_L: np.ndarray, N_dot_V: np.ndarray, L_dot_V: np.ndarray, 
 
 
 
-def bumped(hits: Hits, tables: ShadingTables, geometry: Geometry) -> Hits:
-    """The hits with the shading normals of bump-mapped materials perturbed (Blinn 1978).
+def perturbed(hits: Hits, tables: ShadingTables, geometry: Geometry) -> Hits:
+    """The hits with the shading normals of bump- and normal-mapped materials perturbed.
 
-    ``F = scale·h(u, v)`` displaces each surface along its own normal ``ns``;
-    ``Pu, Pv`` are the surface's tangents as Mitsuba defines them (sphere:
-    ``2π·r·(−y, x, 0)`` and ``π·r·(z cos φ, z sin φ, −r_xy)``; rectangle: its
-    transform applied to (2, 0, 0) and (0, 2, 0)), projected onto the tangent
-    plane of ``ns``. The new normal is turned to the side of ``ng`` (as
-    Mitsuba's ``bumpmap`` does).
+    Bump maps (Blinn 1978): ``F = scale·h(u, v)`` displaces each surface along
+    its own normal ``ns``; ``Pu, Pv`` are the surface's tangents as Mitsuba
+    defines them (:meth:`Geometry.tangents`: the sphere's and rectangle's
+    analytic ones, a mesh triangle's from its uvs), projected onto the
+    tangent plane of ``ns`` (which changes nothing where they already lie in
+    it: spheres, rectangles). The new normal is turned to the side of ``ng``
+    (as Mitsuba's ``bumpmap`` does).
+
+    Normal maps: ``n_l = 2·rgb − 1`` of the raw texel, bilinear or nearest,
+    in the frame ``(s, t, ns)`` of :func:`~phongref.models.tangent_frame`
+    (:func:`~phongref.models.normal_map_normal`); not turned (Mitsuba's
+    ``normalmap`` does not).
     """
-    from phongref.native.textures import height_gradient
+    from phongref import heights
+    from phongref.native.textures import evaluate, height_gradient
+    from phongref.scene import Bitmap
 
     ns = np.array(hits.ns, dtype=f32)
-    for mat, bump in tables.bumps.items():
+    for mat in sorted(set(tables.bumps) | set(tables.normal_maps)):
         rows = np.flatnonzero(hits.material == mat)
         if not rows.size:
             continue
         n = hits.ns[rows].astype(np.float64)
-        Pu, Pv = geometry.tangents(hits.obj[rows], hits.p[rows].astype(np.float64))
+        prim = hits.prim[rows]
+        Pu, Pv = geometry.tangents(hits.obj[rows], hits.p[rows].astype(np.float64), prim)
+        if mat in tables.normal_maps:
+            s, t = models.tangent_frame(n, Pu)
+            n_l = 2.0 * evaluate(tables.normal_maps[mat], hits.uv[rows]).astype(np.float64) - 1.0
+            ns[rows] = models.normal_map_normal(n_l, s, t, n)
+            continue
+        bump = tables.bumps[mat]
         Pu = Pu - n * np.sum(n * Pu, axis=1, keepdims=True)
         Pv = Pv - n * np.sum(n * Pv, axis=1, keepdims=True)
-        g = bump.scale * height_gradient(bump.height, hits.uv[rows])
-        n2 = models.blinn_bump_normal(n, Pu, Pv, g[:, 0], g[:, 1])
+        if isinstance(bump.height, Bitmap):
+            g = bump.scale * height_gradient(bump.height, hits.uv[rows])
+            Fu, Fv = g[:, 0], g[:, 1]
+        else:
+            _, Fu, Fv = heights.procedural_height(bump.height, hits.uv[rows], bump.scale)
+        n2 = models.blinn_bump_normal(n, Pu, Pv, Fu, Fv)
         side = np.sign(np.sum(n2 * hits.ng[rows], axis=1, keepdims=True))
         ns[rows] = n2 * np.where(side == 0, 1.0, side)
     return dataclasses.replace(hits, ns=np.ascontiguousarray(ns.T).T)

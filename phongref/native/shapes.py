@@ -12,6 +12,7 @@ interleaved xyz.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,6 +107,29 @@ class _MeshPrep:
         return cls(build_bvh(mesh.vertices, mesh.faces), face_normals, mesh.normals, f,
                    np.asarray(mesh.vertices, f32), mesh.shading, mesh.uvs)
 
+    @functools.cached_property
+    def face_tangents(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each triangle's ``(dp_du, dp_dv)`` from its uvs, float64 ``(F, 3)``, as Mitsuba 3.9.1 forms them.
+
+        With ``dp0 = p1 − p0``, ``dp1 = p2 − p0``, ``duv0 = uv1 − uv0``,
+        ``duv1 = uv2 − uv0`` and ``det = duv0.x·duv1.y − duv0.y·duv1.x``:
+        ``dp_du = (duv1.y·dp0 − duv0.y·dp1)/det``, ``dp_dv = (duv0.x·dp1 −
+        duv1.x·dp0)/det``; a triangle whose uvs are degenerate (det = 0)
+        takes :func:`~phongref.models.coordinate_system` of its face normal.
+        Constant over each triangle (Mitsuba 3.9.1 has no per-vertex tangents).
+        """
+        v = self.vertices.astype(np.float64)[self.faces]
+        uv = self.uvs.astype(np.float64)[self.faces]
+        dp0, dp1 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+        duv0, duv1 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+        det = duv0[:, 0] * duv1[:, 1] - duv0[:, 1] * duv1[:, 0]
+        ok = (det != 0)[:, None]
+        inv = 1.0 / np.where(det != 0, det, 1.0)[:, None]
+        fs, ft = models.coordinate_system(self.face_normals.astype(np.float64))
+        dp_du = np.where(ok, (duv1[:, 1:2] * dp0 - duv0[:, 1:2] * dp1) * inv, fs)
+        dp_dv = np.where(ok, (duv0[:, 0:1] * dp1 - duv1[:, 0:1] * dp0) * inv, ft)
+        return dp_du, dp_dv
+
     def shading_normals(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Phong's interpolated normal ``normalize(Σ b_i·n_i)`` (as Mitsuba forms it), ``(n, 3)``."""
         return models.phong_normal(self.normals[self.faces[prim]], bary)
@@ -132,13 +156,15 @@ class Geometry:
             else:  # pragma: no cover - the parser rejects other types
                 raise TypeError(f"unsupported object {obj!r}")
 
-    def tangents(self, obj: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(∂P/∂u, ∂P/∂v)`` at points ``p`` on objects ``obj`` (spheres, rectangles), float64 ``(n, 3)``.
+    def tangents(self, obj: np.ndarray, p: np.ndarray, prim: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """``(∂P/∂u, ∂P/∂v)`` at points ``p`` on objects ``obj``, float64 ``(n, 3)``.
 
         Mitsuba's parameterisations: a sphere's ``u = φ/2π``, ``v = θ/π`` give
         ``2π·r·(−y, x, 0)`` and ``π·r·(z cos φ, z sin φ, −r_xy)`` (local unit
         coordinates); a rectangle's ``uv = ((x+1)/2, (y+1)/2)`` gives its
-        transform's linear part applied to (2, 0, 0) and (0, 2, 0).
+        transform's linear part applied to (2, 0, 0) and (0, 2, 0); a mesh's
+        triangle ``prim`` its :attr:`_MeshPrep.face_tangents`.
         """
         Pu = np.zeros((len(obj), 3))
         Pv = np.zeros((len(obj), 3))
@@ -156,8 +182,9 @@ class Geometry:
                 m = o.matrix()[:3, :3]
                 Pu[rows] = m @ np.array([2.0, 0.0, 0.0])
                 Pv[rows] = m @ np.array([0.0, 2.0, 0.0])
-            else:  # pragma: no cover - the parser refuses bump maps on meshes
-                raise TypeError(f"no tangents for {o!r}")
+            else:
+                du, dv = self._prep[int(i)].face_tangents
+                Pu[rows], Pv[rows] = du[prim[rows]], dv[prim[rows]]
         return Pu, Pv
 
     def mesh(self, i: int) -> _MeshPrep:

@@ -101,10 +101,22 @@ def height_gradient(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
     return np.stack([du, dv], axis=1)
 
 
-def texel_cell(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
-    """The bilinear cell of each uv, as one number (a label: the gradient jumps between cells), ``(N,)``.
+def texel_cell(tex: Bitmap, uv: np.ndarray, prim: np.ndarray | None = None) -> np.ndarray:
+    """The texel cell of each uv, as one number (a label: a normal jumps between cells), ``(N,)``.
 
-    ``floor(u'·W − ½) mod 4096 + 4096·(floor(v'·H − ½) mod 4096)``, exact in float32.
+    The bilinear cell ``x = floor(u'·W − ½)``, ``y = floor(v'·H − ½)`` (where
+    a bump map's slope jumps), or the texel ``floor(u'·W)``, ``floor(v'·H)``
+    of a nearest-filtered map (where its normal jumps):
+    ``x mod 4096 + 4096·(y mod 4096)``. On a mesh, whose tangents jump at
+    its triangles' edges too, the triangle ``prim`` joins in:
+    ``x mod 1024 + 1024·(y mod 1024) + 2²⁰·(prim mod 16)``. Exact in float32.
     """
-    x, y, _, _ = _cell(tex, *_scaled_uv(tex, uv))
-    return (np.mod(x, 4096) + 4096 * np.mod(y, 4096)).astype(np.int32)
+    u, v = _scaled_uv(tex, uv)
+    if tex.filter == "nearest":
+        h, w = tex.data.shape[:2]
+        x, y = np.floor(u * f32(w)).astype(np.int64), np.floor(v * f32(h)).astype(np.int64)
+    else:
+        x, y, _, _ = _cell(tex, u, v)
+    if prim is None:
+        return (np.mod(x, 4096) + 4096 * np.mod(y, 4096)).astype(np.int32)
+    return (np.mod(x, 1024) + 1024 * np.mod(y, 1024) + 2**20 * np.mod(prim, 16)).astype(np.int32)

@@ -14,6 +14,7 @@ from phongref.scene.model import (
     MAX_SPP,
     MIN_LENGTH,
     OBJECT_TYPES,
+    PROCEDURAL_HEIGHTS,
     RESERVED_OBJECT_TYPES,
     RGB,
     SHADING_MODES,
@@ -29,6 +30,7 @@ from phongref.scene.model import (
     MeshObject,
     Object,
     PointLight,
+    ProceduralHeight,
     Rectangle,
     RenderSettings,
     Scene,
@@ -45,5 +47,5 @@ __all__ = [
     "OBJECT_TYPES", "Object", "PointLight", "RESERVED_OBJECT_TYPES", "RGB", "Rectangle",
     "RenderSettings", "Scene", "Sphere", "Vec3", "MAX_FILE_BYTES", "TOP_LEVEL_KEYS", "load_scene",
     "parse_scene", "tomllib", "MeshObject", "SHADING_MODES", "Checkerboard", "Bitmap", "Texture",
-    "is_texture", "Bump",
+    "is_texture", "Bump", "ProceduralHeight", "PROCEDURAL_HEIGHTS",
 ]

@@ -33,6 +33,8 @@ __all__ = [
     "Bitmap",
     "Texture",
     "Bump",
+    "ProceduralHeight",
+    "PROCEDURAL_HEIGHTS",
     "is_texture",
     "Sphere",
     "Rectangle",
@@ -210,17 +212,36 @@ class Bitmap:
 Texture = Checkerboard | Bitmap
 
 
+#: The procedural height fields (:mod:`phongref.heights`).
+PROCEDURAL_HEIGHTS = ("sine", "noise")
+
+
+@dataclass(frozen=True)
+class ProceduralHeight:
+    """A procedural height ``h(u, v)`` of about ±1 (:mod:`phongref.heights`).
+
+    ``sine``: ``sin(2π·fu·u)·sin(2π·fv·v)``; ``noise``: seeded gradient noise
+    (Perlin 2002) on the lattice ``(u·fu, v·fv)``, whole-number frequencies.
+    """
+
+    kind: Literal["sine", "noise"]
+    frequency: tuple[float, float]
+    seed: int = 0
+    type: Literal["procedural"] = "procedural"
+
+
 @dataclass(frozen=True)
 class Bump:
     """Blinn's bump mapping (1978): a height field ``F = scale·h(u, v)`` displacing the surface along
     its normal.
 
-    ``height`` is read raw (no sRGB decode); a scalar height is the
-    luminance of its texels. Only the normal is perturbed
+    ``height`` is a bitmap read raw (no sRGB decode; a scalar height is the
+    luminance of its texels) or a :class:`ProceduralHeight` (``scale`` is then
+    its amplitude). Only the normal is perturbed
     (:func:`phongref.models.blinn_bump_normal`), from F's derivatives.
     """
 
-    height: Bitmap
+    height: Bitmap | ProceduralHeight
     scale: float
     type: Literal["bump"] = "bump"
 
@@ -244,6 +265,13 @@ class Material:
     Os: RGB | Texture = (1.0, 1.0, 1.0)
     lobe: Literal["phong", "blinn"] = "phong"
     bump: Bump | None = None
+    #: A tangent-space normal map, read raw: ``n_l = 2·rgb − 1`` in the frame (s, t, n).
+    normal_map: Bitmap | None = None
+
+    @property
+    def perturbed(self) -> bool:
+        """Whether the material perturbs the shading normal (a bump or a normal map)."""
+        return self.bump is not None or self.normal_map is not None
 
     #: The fields that may hold a texture: colours, then scalars.
     TEXTURABLE_COLOURS = ("ki", "Od", "Os")

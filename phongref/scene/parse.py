@@ -32,6 +32,7 @@ from phongref.scene.model import (
     MAX_SPP,
     MIN_LENGTH,
     OBJECT_TYPES,
+    PROCEDURAL_HEIGHTS,
     RESERVED_OBJECT_TYPES,
     RGB,
     SHADING_MODES,
@@ -47,6 +48,7 @@ from phongref.scene.model import (
     MeshObject,
     Object,
     PointLight,
+    ProceduralHeight,
     Rectangle,
     RenderSettings,
     Scene,
@@ -360,34 +362,96 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
     return out
 
 
-def _parse_bump(t: _Table) -> Bump:
-    """``bump = { bitmap = "heights.png", scale = 0.02, filter, wrap, tiling = [su, sv] }``."""
+def _pair(table: _Table, key: str, default: list[float], minimum: float,
+          maximum: float) -> tuple[float, float]:
+    """A number or an array of two numbers ``(u, v)`` in [minimum, maximum]."""
+    value = table.raw(key, default)
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        value = [value, value]
+    if not isinstance(value, list) or len(value) != 2:
+        raise table.error(key, f"must be a number or an array of 2 numbers (u, v), got {_type_name(value)}"
+                          + (f" of length {len(value)}" if isinstance(value, list) else ""))
+    out = tuple(_check_number(v, table, f"{key}[{i}]", None, True, maximum) for i, v in enumerate(value))
+    for i, v in enumerate(out):
+        if v < minimum:
+            raise table.error(f"{key}[{i}]", f"must be >= {minimum:g}, got {v:g}")
+    return out  # type: ignore[return-value]
+
+
+#: The largest frequency of a procedural height (cycles per unit of uv).
+MAX_FREQUENCY = 4096.0
+#: Gradient noise wraps its lattice through a 256-entry permutation.
+MAX_NOISE_FREQUENCY = 256
+
+
+def _height_bitmap(t: _Table, b: _Table, what: str, allow_nearest: bool) -> Bitmap:
+    """``bitmap = "file.png"`` with ``filter``, ``wrap``, ``tiling``, read raw (no sRGB decode)."""
     from phongref.scene.textures import load_texture
 
-    b = t.table("bump")
-    if not b.has("bitmap"):
-        raise b.error("bitmap", "a bump map needs a height image (bitmap = \"file.png\"); "
-                      "procedural heights are not implemented yet")
     name = b.string("bitmap")
     if not name.strip():
-        raise b.error("bitmap", "an empty file name; give the height image's path")
+        raise b.error("bitmap", f"an empty file name; give the {what}'s path")
     path = _scene_relative(t, name).resolve()
-    scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
     filter_ = b.string("filter", "bilinear", choices=TEXTURE_FILTERS)
-    if filter_ == "nearest":
+    if filter_ == "nearest" and not allow_nearest:
         raise b.error("filter", "a nearest-filtered height map is flat inside every texel (its slope is 0 "
                       "everywhere), so the bump map would change nothing; use \"bilinear\"")
     wrap = b.string("wrap", "repeat", choices=TEXTURE_WRAPS)
-    tiling = b.raw("tiling", [1.0, 1.0])
-    if not isinstance(tiling, list) or len(tiling) != 2:
-        raise b.error("tiling", f"must be an array of 2 numbers (u, v), got {_type_name(tiling)}")
-    tiling = tuple(_check_number(v, b, f"tiling[{i}]", None, True, MAX_COORD) for i, v in enumerate(tiling))
+    tiling = _pair(b, "tiling", [1.0, 1.0], MIN_LENGTH, MAX_COORD)
     try:
         data = load_texture(path, raw=True)
     except PhongrefError as exc:
         raise b.error("bitmap", str(exc)) from None
+    return Bitmap(str(path), data, filter_, wrap, tiling)  # type: ignore[arg-type]
+
+
+def _parse_bump(t: _Table) -> Bump:
+    """``bump = { bitmap = "heights.png", scale, filter, wrap, tiling }`` or a procedural height.
+
+    ``{ procedural = "sine", frequency = [fu, fv], amplitude }`` or
+    ``{ procedural = "noise", seed, frequency, amplitude }`` (:mod:`phongref.heights`).
+    """
+    b = t.table("bump")
+    kinds = [k for k in ("bitmap", "procedural") if b.has(k)]
+    if len(kinds) != 1:
+        raise b.error(None, "a bump map needs exactly one of bitmap (a height image, bitmap = \"file.png\") "
+                      f"or procedural ({' or '.join(map(repr, PROCEDURAL_HEIGHTS))})"
+                      + (f"; got {' and '.join(kinds)}" if kinds else ""))
+    if kinds[0] == "bitmap":
+        scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
+        height: Bitmap | ProceduralHeight = _height_bitmap(t, b, "height image", allow_nearest=False)
+    else:
+        kind = b.string("procedural", choices=PROCEDURAL_HEIGHTS)
+        scale = _check_number(b.raw("amplitude", 0.01), b, "amplitude", -MAX_COORD, False, MAX_COORD)
+        if kind == "noise":
+            frequency = _pair(b, "frequency", [8.0, 8.0], 1.0, MAX_NOISE_FREQUENCY)
+            for i, f in enumerate(frequency):
+                if f != round(f):
+                    raise b.error(f"frequency[{i}]", f"must be a whole number (the noise's lattice tiles the "
+                                  f"unit uv square; a fraction would show a seam), got {f:g}")
+            seed = b.integer("seed", 0, minimum=0, maximum=2**32 - 1)
+        else:
+            frequency = _pair(b, "frequency", [8.0, 8.0], MIN_LENGTH, MAX_FREQUENCY)
+            seed = 0
+        height = ProceduralHeight(kind, frequency, seed)  # type: ignore[arg-type]
     b.finish()
-    return Bump(Bitmap(str(path), data, filter_, wrap, tiling), float(scale))  # type: ignore[arg-type]
+    return Bump(height, float(scale))
+
+
+def _parse_normal_map(t: _Table) -> Bitmap:
+    """``normal_map = "file.png"`` or ``{ bitmap = "file.png", filter, wrap, tiling }``, read raw."""
+    if isinstance(t.data.get("normal_map"), str):
+        b = _Table({"bitmap": t.raw("normal_map")}, t.key("normal_map"), t.source)
+    else:
+        b = t.table("normal_map")
+    out = _height_bitmap(t, b, "normal map", allow_nearest=True)
+    b.finish()
+    z = out.data[..., 2]
+    if (z * 2 - 1 <= 0).all():
+        raise SceneError(t.source, t.key("normal_map"),
+                         f"{out.path}: no texel has a blue channel above 0.5 (n_z > 0): not a tangent-space "
+                         "normal map (RGB = (n + 1)/2, flat is (0.5, 0.5, 1))")
+    return out
 
 
 def _parse_material(name: str, t: _Table) -> Material:
@@ -410,7 +474,10 @@ def _parse_material(name: str, t: _Table) -> Material:
         Os=colour("Os", [1.0, 1.0, 1.0]),
         lobe=t.string("lobe", "phong", choices=LOBES),  # type: ignore[arg-type]
         bump=_parse_bump(t) if t.has("bump") else None,
+        normal_map=_parse_normal_map(t) if t.has("normal_map") else None,
     )
+    if mat.bump is not None and mat.normal_map is not None:
+        raise t.error("normal_map", "a material takes a bump map or a normal map, not both")
     t.finish()
     if mat.n < MIN_LENGTH:  # float32 would round it to 0, and x^0 = 1 everywhere
         raise t.error("n", f"must be >= {MIN_LENGTH:g}, got {mat.n:g}")
@@ -567,16 +634,24 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
     if not objects:
         raise top.error("objects", "a scene needs at least one object")
     for i, obj in enumerate(objects):
-        if materials[obj.material].bump is not None and isinstance(obj, MeshObject):
-            raise SceneError(source, f"objects[{i}].material",
-                             f"material {obj.material!r} is bump-mapped; bump mapping is implemented for "
-                             f"spheres and rectangles, not yet for meshes")
-        if (materials[obj.material].bump is not None and isinstance(obj, Rectangle)
+        mat = materials[obj.material]
+        what = "bump-mapped" if mat.bump is not None else "normal-mapped"
+        if mat.perturbed and isinstance(obj, MeshObject):
+            if obj.shading != "phong":
+                raise SceneError(source, f"objects[{i}].shading",
+                                 f"material {obj.material!r} is {what}, which perturbs the normal at every "
+                                 f"sample; {obj.shading} shading evaluates the model at fixed points only: "
+                                 f"use shading = \"phong\"")
+            if obj.uvs is None:
+                raise SceneError(source, f"objects[{i}].material",
+                                 f"material {obj.material!r} is {what}, but the mesh {obj.source} has no uvs "
+                                 f"(its tangent frame comes from them)")
+        if (mat.perturbed and isinstance(obj, Rectangle)
                 and np.linalg.det(obj.matrix()[:3, :3]) < 0):
             raise SceneError(source, f"objects[{i}].transform",
-                             f"mirrors the rectangle, and material {obj.material!r} is bump-mapped: "
-                             f"Mitsuba's bumpmap leaves a mirrored rectangle unlit (its perturbed frame "
-                             f"faces away); use a transform without a mirror (a 180° rotation turns it over)")
+                             f"mirrors the rectangle, and material {obj.material!r} is {what}: "
+                             f"Mitsuba's perturbed frame on a mirrored rectangle faces away (it is left "
+                             f"unlit); use a transform without a mirror (a 180° rotation turns it over)")
         textured = materials[obj.material].textures
         if textured and isinstance(obj, MeshObject) and obj.uvs is None:
             raise SceneError(source, f"objects[{i}].material",

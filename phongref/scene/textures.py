@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from phongref.errors import PhongrefError
+from phongref.scene.model import Bitmap, MeshObject, Scene
 
-__all__ = ["MAX_TEXELS", "load_texture", "srgb_to_linear"]
+__all__ = ["MAX_TEXELS", "load_texture", "srgb_to_linear", "label_cells"]
 
 #: The largest texture phongref reads (texels): 8192².
 MAX_TEXELS = 8192 * 8192
@@ -104,3 +105,23 @@ def _read_png(path: Path, raw: bool = False) -> np.ndarray:
     texels = texels[..., :colour_planes]
     linear = texels / 255.0 if raw else srgb_to_linear(texels / 255.0)
     return np.repeat(linear, 3, axis=-1) if colour_planes == 1 else linear
+
+
+def label_cells(scene: Scene) -> dict[int, tuple[Bitmap, bool]]:
+    """The objects whose normal jumps at texel-cell edges: object index → (the map, whether a mesh).
+
+    A bitmap bump map (its bilinear slope jumps between cells) and a
+    nearest-filtered normal map (its texels jump); a bilinear normal map is
+    continuous, a procedural height smooth.
+    """
+    out = {}
+    for i, obj in enumerate(scene.objects):
+        mat = scene.materials[obj.material]
+        tex = None
+        if mat.bump is not None and isinstance(mat.bump.height, Bitmap):
+            tex = mat.bump.height
+        elif mat.normal_map is not None and mat.normal_map.filter == "nearest":
+            tex = mat.normal_map
+        if tex is not None:
+            out[i] = (tex, isinstance(obj, MeshObject))
+    return out

@@ -86,8 +86,8 @@ def define() -> type:
             self.bump_cells = {}
             for item in filter(None, str(props.get("bump_cells", "")).split(",")):
                 key, dims = item.split("=", 1)
-                w, h, su, sv = dims.split(":")
-                self.bump_cells[key] = (int(w), int(h), float(su), float(sv))
+                w, h, su, sv, nearest, mesh = dims.split(":")
+                self.bump_cells[key] = (int(w), int(h), float(su), float(sv), nearest == "1", mesh == "1")
 
         def _lights(self, scene):
             # Only delta emitters are lights: the area emitters of flat and Gouraud meshes only
@@ -135,11 +135,17 @@ def define() -> type:
                 obj = dr.select(hit, index, obj)
                 if shape.id() in self.label_meshes:  # Mitsuba's rectangle is a mesh too: not these
                     prim = dr.select(hit, mi.Float(si.prim_index), prim)
-                if shape.id() in self.bump_cells:  # the height map's bilinear cell (see native labels)
-                    w, h, su, sv = self.bump_cells[shape.id()]
-                    x = dr.floor(si.uv.x * su * w - 0.5)
-                    y = dr.floor(si.uv.y * sv * h - 0.5)
-                    cell = (x - 4096 * dr.floor(x / 4096)) + 4096 * (y - 4096 * dr.floor(y / 4096))
+                if shape.id() in self.bump_cells:  # the map's texel cell (see native labels)
+                    w, h, su, sv, nearest, mesh = self.bump_cells[shape.id()]
+                    half = 0.0 if nearest else 0.5  # a nearest map's texels, a bilinear one's cells
+                    x = dr.floor(si.uv.x * su * w - half)
+                    y = dr.floor(si.uv.y * sv * h - half)
+                    if mesh:  # the triangle joins in: its tangents jump at its edges
+                        tri = mi.Float(si.prim_index % 16)
+                        cell = (x - 1024 * dr.floor(x / 1024)) + 1024 * (y - 1024 * dr.floor(y / 1024)) \
+                            + 1048576 * tri
+                    else:
+                        cell = (x - 4096 * dr.floor(x / 4096)) + 4096 * (y - 4096 * dr.floor(y / 4096))
                     prim = dr.select(hit, cell, prim)
             return [obj, prim] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
                                   for j in range(self.label_lights)]
@@ -147,7 +153,8 @@ def define() -> type:
         def _radiance(self, scene, si, bsdf, valid):
             """The local model at ``si`` (emission, ambient, lights, depth cueing) and the light labels."""
             ctx = mi.BSDFContext()
-            # bumpmap does not answer attributes (0 in llvm, an error in scalar): its nested BSDF does.
+            # bumpmap and normalmap do not answer attributes (0 in llvm, an error in scalar): the
+            # nested BSDF does.
             source = bsdf
             if not dr.is_jit_v(mi.Float):
                 source = next((c for b, c in self._bumps if bsdf is not None and bsdf.id() == b.id()), bsdf)
@@ -222,11 +229,11 @@ def define() -> type:
             from phongref.mitsuba.bsdfs.classic_phong import REGISTRY
 
             self._bumps = []
-            seen_ids = set()
             for shape in scene.shapes():
                 bsdf = shape.bsdf()
-                if bsdf is not None and bsdf.id() in self.bump_tokens and bsdf.id() not in seen_ids:
-                    seen_ids.add(bsdf.id())
+                # Each instance (a mesh built from arrays holds its own copy of its material's BSDF).
+                if (bsdf is not None and bsdf.id() in self.bump_tokens
+                        and not any(b is bsdf for b, _ in self._bumps)):
                     self._bumps.append((bsdf, REGISTRY[self.bump_tokens[bsdf.id()]]))
             for shape in scene.shapes():
                 for mode, attribute in (("flat", "face_color"), ("gouraud", "vertex_color")):

@@ -1,0 +1,1 @@
+"""phongref's Mitsuba textures, one per file."""

@@ -144,3 +144,132 @@ def test_bad_bump_maps_are_one_error_naming_the_key(ramp, bump, obj, key, words)
     with pytest.raises(SceneError) as info:
         scene([obj or {"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}], bump)
     assert info.value.key == key and words in str(info.value) and "\n" not in str(info.value), str(info.value)
+
+
+# ----------------------------------------------------------------------------- procedural heights
+
+
+def test_procedural_slopes_are_the_derivatives_of_the_heights():
+    from phongref import heights
+    from phongref.scene import ProceduralHeight
+
+    uv = np.random.default_rng(2).random((500, 2)) * 3 - 1  # outside [0, 1] too: the fields tile
+    e = 1e-6
+    for h in (ProceduralHeight("sine", (3.0, 5.0)), ProceduralHeight("noise", (8.0, 4.0), seed=11)):
+        F, Fu, Fv = heights.procedural_height(h, uv, 0.7)
+        fu = (heights.procedural_height(h, uv + [e, 0], 0.7)[0] - heights.procedural_height(h, uv - [e, 0], 0.7)[0])
+        fv = (heights.procedural_height(h, uv + [0, e], 0.7)[0] - heights.procedural_height(h, uv - [0, e], 0.7)[0])
+        assert np.abs(fu / (2 * e) - Fu).max() < 1e-6 * np.abs(Fu).max() + 1e-6
+        assert np.abs(fv / (2 * e) - Fv).max() < 1e-6 * np.abs(Fv).max() + 1e-6
+        # Tiles the unit square: a sphere's seam and a repeated floor show nothing.
+        np.testing.assert_allclose(heights.procedural_height(h, uv + [1.0, 0.0], 0.7)[0], F, atol=1e-9)
+        np.testing.assert_allclose(heights.procedural_height(h, uv + [0.0, 1.0], 0.7)[0], F, atol=1e-9)
+
+
+def test_sine_height_is_the_closed_form():
+    from phongref.heights import sine_height
+
+    u, v = 0.1, 0.3
+    F, Fu, Fv = sine_height(np.array([[u, v]]), (2.0, 3.0), 0.5)
+    assert F[0] == pytest.approx(0.5 * math.sin(4 * math.pi * u) * math.sin(6 * math.pi * v), abs=1e-15)
+    assert Fu[0] == pytest.approx(0.5 * 4 * math.pi * math.cos(4 * math.pi * u) * math.sin(6 * math.pi * v))
+    assert Fv[0] == pytest.approx(0.5 * 6 * math.pi * math.sin(4 * math.pi * u) * math.cos(6 * math.pi * v))
+
+
+def test_noise_is_zero_on_its_lattice_seeded_and_bounded():
+    from phongref.heights import gradient_noise
+
+    lattice = np.stack(np.meshgrid(np.arange(9) / 8, np.arange(5) / 4), -1).reshape(-1, 2)
+    assert np.abs(gradient_noise(lattice, (8, 4), 1.0, 3)[0]).max() < 1e-12
+    uv = np.random.default_rng(4).random((4000, 2))
+    a, b = gradient_noise(uv, (8, 4), 1.0, 3)[0], gradient_noise(uv, (8, 4), 1.0, 4)[0]
+    assert np.abs(a - b).max() > 0.1  # another seed, another field
+    assert np.abs(a).max() <= 1.0 and a.std() > 0.1  # 2-D gradient noise with these gradients: |n| ≤ 1
+    # One corner's contribution by hand: inside cell (0, 0) near its corner (0, 0), n ≈ g00·(fx, fy).
+    from phongref.heights import GRADIENTS, noise_permutation
+
+    perm = noise_permutation(3)
+    g = GRADIENTS[perm[perm[0] % 256] % 8]
+    x = np.array([[1e-4 / 8, 2e-4 / 4]])
+    assert gradient_noise(x, (8, 4), 1.0, 3)[0][0] == pytest.approx(g @ [1e-4, 2e-4], rel=1e-3)
+
+
+def test_the_sine_bumped_normal_of_a_plane_is_blinns():
+    amplitude = 0.05
+    rect = {"type": "rectangle", "material": "m", "transform": [{"scale": [1.5, 1.2, 1.0]},
+                                                                  {"rotate": [1.0, 0.0, 0.0], "angle": -40.0}]}
+    s = scene([rect], {"procedural": "sine", "frequency": [2.0, 1.0], "amplitude": amplitude})
+    hits, out = hits_of(s)
+    c, sn = math.cos(math.radians(-40)), math.sin(math.radians(-40))
+    R = np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]])
+    Pu, Pv, n = R @ np.array([3.0, 0, 0]), R @ np.array([0, 2.4, 0]), R @ np.array([0.0, 0.0, 1.0])
+    worst = 0.0
+    for i in range(0, hits.t.size, 5):
+        u, v = (float(x) for x in hits.uv[i])
+        Fu = amplitude * 4 * math.pi * math.cos(4 * math.pi * u) * math.sin(2 * math.pi * v)
+        Fv = amplitude * 2 * math.pi * math.sin(4 * math.pi * u) * math.cos(2 * math.pi * v)
+        worst = max(worst, float(np.abs(out.ns[i] - blinn(n, Pu, Pv, Fu, Fv)).max()))
+    assert worst < 2e-6
+
+
+def test_the_noise_bumped_sphere_is_the_displaced_sphere():
+    # The normal of P + F·n, F = A·noise, by finite differences of the displaced surface itself.
+    from phongref.heights import gradient_noise
+
+    A, r = 0.001, 1.1
+    s = scene([{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": r, "material": "m"}],
+              {"procedural": "noise", "frequency": [8.0, 4.0], "amplitude": A, "seed": 5})
+    hits, out = hits_of(s)
+
+    def displaced(u, v):
+        n = np.array([math.sin(math.pi * v) * math.cos(2 * math.pi * u),
+                      math.sin(math.pi * v) * math.sin(2 * math.pi * u), math.cos(math.pi * v)])
+        return (r + A * gradient_noise(np.array([[u, v]]), (8, 4), 1.0, 5)[0][0]) * n
+
+    worst, tilts = 0.0, []
+    for i in range(0, hits.t.size, 7):
+        u, v = (float(x) for x in hits.uv[i])
+        if not 0.1 < v < 0.9:
+            continue
+        e = 1e-5
+        truth = np.cross((displaced(u + e, v) - displaced(u - e, v)) / (2 * e),
+                         (displaced(u, v + e) - displaced(u, v - e)) / (2 * e))
+        n0 = hits.ns[i].astype(float)
+        truth = truth * np.sign(truth @ n0) / np.linalg.norm(truth)
+        tilt = np.linalg.norm(truth - n0)
+        if tilt > 1e-3:
+            tilts.append(tilt)
+            worst = max(worst, float(np.linalg.norm(out.ns[i] - truth)) / tilt)
+    assert len(tilts) > 50 and worst < 0.02, (worst, len(tilts))
+
+
+@pytest.mark.parametrize("bump", [
+    {"procedural": "sine", "frequency": [6.0, 3.0], "amplitude": 0.02},
+    {"procedural": "noise", "frequency": [8.0, 4.0], "amplitude": 0.03, "seed": 7},
+], ids=["sine", "noise"])
+@pytest.mark.parametrize("objects", [
+    [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}],
+    [{"type": "rectangle", "material": "m", "transform": [{"rotate": [1.0, 0.0, 0.0], "angle": -30.0}]}],
+    [{"type": "mesh", "material": "m", "generate": {"kind": "torus"},
+      "transform": [{"rotate": [1.0, 0.0, 0.0], "angle": 60.0}]}],
+], ids=["sphere", "rectangle", "mesh"])
+def test_procedural_bumps_equal_mitsubas(objects, bump):
+    s = scene(objects, bump, size=(48, 36), spp=4)
+    c = compare_samples("bump", render_samples(s), render_mitsuba_samples(s), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+
+
+def test_a_bumped_mesh_uses_its_triangles_uv_tangents():
+    # A grid's triangles have uv = ((x+1)/2, (y+1)/2): dp_du = (2, 0, 0), dp_dv = (0, 2, 0) on every face.
+    s = scene([{"type": "mesh", "material": "m", "generate": {"kind": "grid", "nx": 3, "ny": 2},
+                "transform": [{"scale": [1.5, 1.2, 1.0]}]}],
+              {"procedural": "sine", "frequency": [2.0, 1.0], "amplitude": 0.05})
+    hits, out = hits_of(s)
+    Pu, Pv, n = np.array([3.0, 0, 0]), np.array([0, 2.4, 0]), np.array([0.0, 0.0, 1.0])
+    worst = 0.0
+    for i in range(0, hits.t.size, 5):
+        u, v = (float(x) for x in hits.uv[i])
+        Fu = 0.05 * 4 * math.pi * math.cos(4 * math.pi * u) * math.sin(2 * math.pi * v)
+        Fv = 0.05 * 2 * math.pi * math.sin(4 * math.pi * u) * math.cos(2 * math.pi * v)
+        worst = max(worst, float(np.abs(out.ns[i] - blinn(n, Pu, Pv, Fu, Fv)).max()))
+    assert worst < 2e-6

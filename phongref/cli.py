@@ -352,6 +352,71 @@ def cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _bake_mesh(spec: str):
+    """A mesh for ``phongref bake``: an OBJ/PLY file, or ``SCENE#N`` (object N of a setup or scene file)."""
+    from phongref.scene import MeshObject, meshes
+
+    if "#" in spec:
+        where, _, index = spec.rpartition("#")
+        name, scene = setups.resolve(where)
+        try:
+            obj = scene.objects[int(index)]
+        except (ValueError, IndexError):
+            raise PhongrefError(f"{spec}: {name} has objects 0..{len(scene.objects) - 1}; "
+                                f"got {index!r}") from None
+        if not isinstance(obj, MeshObject):
+            raise PhongrefError(f"{spec}: object {index} of {name} is a {obj.type}, not a mesh")
+        return obj
+    try:
+        return meshes.load_mesh(spec)
+    except meshes.MeshError as exc:
+        raise PhongrefError(str(exc)) from None
+
+
+def cmd_bake(args: argparse.Namespace) -> int:
+    """``phongref bake HIGH LOW -o normal.png``: a tangent-space normal map of HIGH in LOW's uvs."""
+    import time
+
+    from phongref.native.bake import bake_normal_map, write_normal_map
+
+    if Path(args.output).suffix.lower() not in (".png", ".exr"):
+        raise PhongrefError(f"-o {printable(args.output)}: a normal map is written as .png (8-bit, raw) "
+                            "or .exr (float)")
+    high, low = _bake_mesh(args.high), _bake_mesh(args.low)
+    start = time.perf_counter()
+    result = bake_normal_map(high, low, args.size, args.cage, args.max_distance,
+                             names=(args.high, args.low))
+    write_normal_map(args.output, result)
+    print(f"baked {len(high.faces)} triangles onto {len(low.faces)}: {result.summary()} "
+          f"in {time.perf_counter() - start:.2f} s")
+    print(f"wrote {printable(args.output)}")
+    return EXIT_OK
+
+
+def _map_size(text: str) -> int | tuple[int, int]:
+    """``N`` (square) or ``WxH`` texels, each in 1..8192."""
+    parts = text.lower().split("x")
+    try:
+        values = [int(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"N or WxH texels, got {text!r}") from None
+    if len(values) not in (1, 2) or not all(1 <= v <= 8192 for v in values):
+        raise argparse.ArgumentTypeError(f"N or WxH, each in 1..8192, got {text!r}")
+    return values[0] if len(values) == 1 else (values[0], values[1])
+
+
+def _distance(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a distance, got {text!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a finite distance >= 0, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     from phongref import __version__
 
@@ -438,6 +503,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--report", metavar="DIR", help="also write an HTML page to DIR/index.html")
     p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("bake", help="bake a tangent-space normal map of a high-poly mesh into a low-poly "
+                                    "mesh's uvs",
+                       description="For each texel of LOW's uv layout, cast a ray from LOW's surface moved "
+                                   "out by the cage distance, inwards along its normal, against HIGH; store "
+                                   "HIGH's normal in LOW's tangent frame (Mitsuba 3.9.1's: per-face dp_du) "
+                                   "as a raw PNG, RGB = (n + 1)/2. HIGH and LOW are OBJ/PLY files, or "
+                                   "SCENE#N: object N of a setup or scene file, in its world space.")
+    p.add_argument("high", metavar="HIGH", help="the detailed mesh (file, or SCENE#N)")
+    p.add_argument("low", metavar="LOW", help="the mesh the map is for; needs uvs (file, or SCENE#N)")
+    p.add_argument("-o", "--output", required=True,
+                   help="the normal map to write: .png (8-bit raw codes) or .exr (float32)")
+    p.add_argument("--size", type=_map_size, default=1024,
+                   help="texels: N (square) or WxH (default 1024)")
+    p.add_argument("--cage", type=_distance, default=None,
+                   help="how far out along LOW's normal each ray starts (default: 2%% of LOW's "
+                        "bounding-box diagonal)")
+    p.add_argument("--max-distance", type=_distance, default=None,
+                   help="how far inside the cage a hit may lie (default: twice the cage)")
+    p.set_defaults(func=cmd_bake)
 
     p = sub.add_parser("show", help="print a built-in setup's TOML (e.g. to render it in another renderer)")
     p.add_argument("name", help="built-in setup name (see 'phongref list')")

@@ -70,6 +70,7 @@ from phongref.errors import PhongrefError
 
 __all__ = [
     "GENERATORS",
+    "displace",
     "MAX_FILE_BYTES",
     "MAX_TRIANGLES",
     "Mesh",
@@ -1288,6 +1289,37 @@ def _tessellate(control: np.ndarray, n: int, scale: float, source: str) -> Mesh:
     hint = _hints(("quads", len(quads)))[keep]
     return Mesh(positions, faces, normal.astype(np.float32), uv.astype(np.float32),
                 source, "analytic", polygon_ids(faces, hint))
+
+
+def displace(mesh: Mesh, height, amplitude: float) -> Mesh:
+    """The mesh moved along its vertex normals by ``amplitude·h(uv)``, with its normals formed again.
+
+    ``height`` is a :class:`~phongref.scene.ProceduralHeight` (:mod:`phongref.heights`).
+    Vertices that share a position (a uv sphere's seam and poles, a torus's
+    seams) are moved as one, by the height at the first one's uv, so the
+    surface stays closed; the new normals are angle-weighted over the
+    vertices welded the same way, so seams do not show as creases. Displaced
+    quads are no longer planar: the result's polygons are its triangles.
+    This is the high-poly mesh that a normal map is baked from
+    (:mod:`phongref.native.bake`).
+    """
+    from phongref.heights import procedural_height
+
+    if mesh.uvs is None:
+        raise MeshError(mesh.source, "has no uvs: a displacement is a function of them")
+    unique, first, inverse = np.unique(mesh.vertices, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    F = amplitude * procedural_height(height, mesh.uvs[first].astype(np.float64))[0]
+    moved = unique.astype(np.float64) + F[:, None] * mesh.normals[first].astype(np.float64)
+    welded = inverse[mesh.faces]
+    if _zero_area(moved.astype(np.float32), welded).any():
+        raise MeshError(mesh.source, f"the displacement (amplitude {amplitude:g}) folds triangles flat")
+    normals = angle_weighted_normals(moved.astype(np.float32), welded)
+    seed = f", seed={height.seed}" if height.kind == "noise" else ""
+    source = (f"{mesh.source} displaced by {height.kind}(frequency=({height.frequency[0]:g}, "
+              f"{height.frequency[1]:g}), amplitude={amplitude:g}{seed})")
+    return Mesh(moved[inverse].astype(np.float32), mesh.faces, normals[inverse].astype(np.float32),
+                mesh.uvs, source, "angle-weighted")
 
 
 #: The generators by kind name, as a scene file will name them.

@@ -421,21 +421,26 @@ def _parse_bump(t: _Table) -> Bump:
         scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
         height: Bitmap | ProceduralHeight = _height_bitmap(t, b, "height image", allow_nearest=False)
     else:
-        kind = b.string("procedural", choices=PROCEDURAL_HEIGHTS)
-        scale = _check_number(b.raw("amplitude", 0.01), b, "amplitude", -MAX_COORD, False, MAX_COORD)
-        if kind == "noise":
-            frequency = _pair(b, "frequency", [8.0, 8.0], 1.0, MAX_NOISE_FREQUENCY)
-            for i, f in enumerate(frequency):
-                if f != round(f):
-                    raise b.error(f"frequency[{i}]", f"must be a whole number (the noise's lattice tiles the "
-                                  f"unit uv square; a fraction would show a seam), got {f:g}")
-            seed = b.integer("seed", 0, minimum=0, maximum=2**32 - 1)
-        else:
-            frequency = _pair(b, "frequency", [8.0, 8.0], MIN_LENGTH, MAX_FREQUENCY)
-            seed = 0
-        height = ProceduralHeight(kind, frequency, seed)  # type: ignore[arg-type]
+        height, scale = _procedural(b)
     b.finish()
     return Bump(height, float(scale))
+
+
+def _procedural(b: _Table) -> tuple[ProceduralHeight, float]:
+    """``procedural = "sine" | "noise"``, ``frequency``, ``amplitude`` (and ``seed``) → height, amplitude."""
+    kind = b.string("procedural", choices=PROCEDURAL_HEIGHTS)
+    amplitude = _check_number(b.raw("amplitude", 0.01), b, "amplitude", -MAX_COORD, False, MAX_COORD)
+    if kind == "noise":
+        frequency = _pair(b, "frequency", [8.0, 8.0], 1.0, MAX_NOISE_FREQUENCY)
+        for i, f in enumerate(frequency):
+            if f != round(f):
+                raise b.error(f"frequency[{i}]", f"must be a whole number (the noise's lattice tiles the "
+                              f"unit uv square; a fraction would show a seam), got {f:g}")
+        seed = b.integer("seed", 0, minimum=0, maximum=2**32 - 1)
+    else:
+        frequency = _pair(b, "frequency", [8.0, 8.0], MIN_LENGTH, MAX_FREQUENCY)
+        seed = 0
+    return ProceduralHeight(kind, frequency, seed), float(amplitude)  # type: ignore[arg-type]
 
 
 def _parse_normal_map(t: _Table) -> Bitmap:
@@ -579,6 +584,18 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
         if has_file:  # the mesh file's own problem, named by the file
             raise t.error("file", str(exc)) from None
         raise t.error(f"generate.{exc.key}" if exc.key else "generate", exc.problem) from None
+    if t.has("displace"):
+        d = t.table("displace")
+        if not d.has("procedural"):
+            raise d.error("procedural", "a displacement needs a procedural height (\"sine\" or \"noise\")")
+        height, amplitude = _procedural(d)
+        d.finish()
+        if mesh.uvs is None:
+            raise t.error("displace", f"{mesh.source} has no uvs: the height is a function of them")
+        try:
+            mesh = meshes.displace(mesh, height, amplitude)
+        except meshes.MeshError as exc:
+            raise t.error("displace", exc.problem) from None
     steps = _parse_transform(t)
     matrix = np.asarray(compose(steps), dtype=np.float64)
     vertices = mesh.vertices.astype(np.float64) @ matrix[:3, :3].T + matrix[:3, 3]

@@ -20,7 +20,8 @@ _ORDER = (
     "teapot_flat", "teapot_gouraud", "teapot", "mesh_shadows",
     "problem_mach_bands", "problem_highlights", "problem_silhouette", "problem_perspective",
     "problem_orientation", "problem_t_junction", "problem_vertex_normals",
-    "texture_checkerboard", "texture_teapot", "bump_plane_sphere",
+    "texture_checkerboard", "texture_teapot", "bump_plane_sphere", "bump_sine", "bump_noise",
+    "normal_map_plane_sphere", "bake_high", "bake_low_mapped", "bake_low",
 )
 
 

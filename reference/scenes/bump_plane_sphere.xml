@@ -8,8 +8,8 @@
         <point name="eye" x="0.0123" y="2.0" z="6.0" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
-        <string name="bump_bsdfs" value="mat_rough_floor=mat_rough_floor@2b769b04b2a357bb,mat_rough_ball=mat_rough_ball@663675b7e4d40d43" />
-        <string name="bump_cells" value="object_0=64:64:3.0:3.0,object_1=64:64:4.0:2.0" />
+        <string name="bump_bsdfs" value="mat_rough_floor=mat_rough_floor@052ac6aab34af528,mat_rough_ball=mat_rough_ball@eebd95c3e6916220" />
+        <string name="bump_cells" value="object_0=64:64:3.0:3.0:0:0,object_1=64:64:4.0:2.0:0:0" />
     </integrator>
     <sensor type="perspective">
         <float name="fov" value="40.0" />
@@ -41,7 +41,7 @@
             <rgb name="Od" value="0.55, 0.6, 0.7" />
             <rgb name="Os" value="1.0, 1.0, 1.0" />
             <string name="lobe" value="phong" />
-            <string name="phongref_token" value="mat_rough_floor@2b769b04b2a357bb" />
+            <string name="phongref_token" value="mat_rough_floor@052ac6aab34af528" />
         </bsdf>
         <texture type="bitmap" name="height">
             <string name="filename" value="bump_plane_sphere.texture0.png" />
@@ -66,7 +66,7 @@
             <rgb name="Od" value="0.8, 0.35, 0.2" />
             <rgb name="Os" value="1.0, 1.0, 1.0" />
             <string name="lobe" value="phong" />
-            <string name="phongref_token" value="mat_rough_ball@663675b7e4d40d43" />
+            <string name="phongref_token" value="mat_rough_ball@eebd95c3e6916220" />
         </bsdf>
         <texture type="bitmap" name="height">
             <string name="filename" value="bump_plane_sphere.texture0.png" />

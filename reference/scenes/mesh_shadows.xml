@@ -60,16 +60,7 @@
     <shape type="ply" id="object_0">
         <string name="filename" value="mesh_shadows.object_0.ply" />
         <boolean name="face_normals" value="false" />
-        <bsdf type="classic_phong">
-            <rgb name="ki" value="0.0, 0.0, 0.0" />
-            <float name="ka" value="0.2" />
-            <float name="kd" value="0.6" />
-            <float name="ks" value="0.4" />
-            <float name="n" value="30.0" />
-            <rgb name="Od" value="0.9, 0.7, 0.2" />
-            <rgb name="Os" value="1.0, 1.0, 1.0" />
-            <string name="lobe" value="phong" />
-        </bsdf>
+        <ref id="mat_gold" name="bsdf" />
     </shape>
     <shape type="rectangle" id="object_1">
         <transform name="to_world">

@@ -47,16 +47,7 @@
     <shape type="ply" id="object_0">
         <string name="filename" value="mesh_sphere_64x48_flat.object_0.ply" />
         <boolean name="face_normals" value="false" />
-        <bsdf type="classic_phong">
-            <rgb name="ki" value="0.0, 0.0, 0.0" />
-            <float name="ka" value="0.2" />
-            <float name="kd" value="0.6" />
-            <float name="ks" value="0.4" />
-            <float name="n" value="20.0" />
-            <rgb name="Od" value="0.8, 0.2, 0.1" />
-            <rgb name="Os" value="1.0, 1.0, 1.0" />
-            <string name="lobe" value="phong" />
-        </bsdf>
+        <ref id="mat_plastic" name="bsdf" />
         <emitter type="area">
             <texture type="mesh_attribute" name="radiance">
                 <string name="name" value="face_color" />

@@ -57,16 +57,7 @@
     <shape type="ply" id="object_0">
         <string name="filename" value="teapot_gouraud.object_0.ply" />
         <boolean name="face_normals" value="false" />
-        <bsdf type="classic_phong">
-            <rgb name="ki" value="0.0, 0.0, 0.0" />
-            <float name="ka" value="0.3" />
-            <float name="kd" value="0.6" />
-            <float name="ks" value="0.5" />
-            <float name="n" value="40.0" />
-            <rgb name="Od" value="0.9, 0.9, 0.85" />
-            <rgb name="Os" value="1.0, 1.0, 1.0" />
-            <string name="lobe" value="phong" />
-        </bsdf>
+        <ref id="mat_china" name="bsdf" />
         <emitter type="area">
             <texture type="mesh_attribute" name="radiance">
                 <string name="name" value="vertex_color" />

@@ -69,23 +69,7 @@
     <shape type="ply" id="object_0">
         <string name="filename" value="texture_teapot.object_0.ply" />
         <boolean name="face_normals" value="false" />
-        <bsdf type="classic_phong">
-            <rgb name="ki" value="0.0, 0.0, 0.0" />
-            <float name="ka" value="0.3" />
-            <float name="kd" value="0.7" />
-            <float name="ks" value="0.3" />
-            <float name="n" value="20.0" />
-            <texture type="bitmap" name="Od">
-                <string name="filename" value="texture_teapot.texture0.png" />
-                <string name="filter_type" value="bilinear" />
-                <string name="wrap_mode" value="repeat" />
-                <transform name="to_uv">
-                    <scale x="1.0" y="1.0" />
-                </transform>
-            </texture>
-            <rgb name="Os" value="1.0, 1.0, 1.0" />
-            <string name="lobe" value="phong" />
-        </bsdf>
+        <ref id="mat_wood" name="bsdf" />
     </shape>
     <shape type="rectangle" id="object_1">
         <transform name="to_world">

@@ -1,0 +1,342 @@
+"""Baking a tangent-space normal map from a high-poly mesh onto a low-poly one's uv layout.
+
+For every texel centre ``((i + ½)/W, (j + ½)/H)`` of the low-poly mesh's uv
+layout (row ``j`` at ``v = (j + ½)/H``: no flip, as the renderers read it):
+
+1. find the low-poly triangle whose uv triangle covers it (:func:`uv_coverage`)
+   and its barycentrics, hence the surface point ``P`` and the interpolated,
+   normalised normal ``N``;
+2. cast a ray from ``P + cage·N`` along ``−N`` against the high-poly mesh
+   (its BVH), keep the nearest front-facing hit (the high-poly face normal
+   against the ray) within ``cage + max_distance``;
+3. express the high-poly's interpolated normal there in the low-poly's
+   tangent frame — ``s = normalize(dp_du − N(N·dp_du))`` of the triangle's
+   uv derivatives, ``t = N × s`` (:func:`phongref.models.tangent_frame`), the
+   frame both renderers decode a normal map in — and store ``(n + 1)/2``.
+
+Texels no triangle covers are filled from the nearest covered texel
+(dilation), so bilinear lookups along uv seams do not blend in background;
+covered texels whose ray finds no high-poly surface get the flat normal
+(0.5, 0.5, 1) and are counted.
+
+This is what Blender's "selected to active" bake does with a cage, in the
+frame Mitsuba 3.9.1 uses (per-face ``dp_du``): a map baked by a tool in the
+MikkTSpace frame decodes slightly wrong here, and this one there.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numba
+import numpy as np
+
+from phongref import models
+from phongref.errors import PhongrefError
+
+__all__ = ["BakeError", "BakeWarning", "BakeResult", "bake_normal_map", "uv_coverage", "uv_tangents",
+           "write_normal_map", "MAX_BAKE_SIZE"]
+
+#: The largest map phongref bakes, per side.
+MAX_BAKE_SIZE = 8192
+#: Retries past a back face before a texel gives up on finding a front face.
+_BACK_FACE_SKIPS = 8
+
+
+class BakeError(PhongrefError):
+    """A bake that cannot be made: no uvs, no overlap, a bad size."""
+
+
+class BakeWarning(UserWarning):
+    """A bake that was made but may be wrong: overlapping uvs, texels that missed the high-poly mesh."""
+
+
+class _MeshLike(Protocol):
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class BakeResult:
+    """A baked normal map and how it went.
+
+    ``rgb`` ``(H, W, 3)`` float64 in [0, 1], ``(n + 1)/2`` of the tangent-space
+    normal, row 0 at v = 0. ``covered``: texels a low-poly triangle covers;
+    ``hit``: covered texels whose ray found the high-poly mesh. ``overlap``:
+    texels more than one triangle covers.
+    """
+
+    rgb: np.ndarray
+    covered: np.ndarray
+    hit: np.ndarray
+    overlap: int
+    cage: float
+    max_distance: float
+
+    @property
+    def normals(self) -> np.ndarray:
+        """The tangent-space normals ``2·rgb − 1``, ``(H, W, 3)``."""
+        return 2.0 * self.rgb - 1.0
+
+    def summary(self) -> str:
+        """One line: the size, how much the uvs cover, how much found the high-poly mesh."""
+        h, w = self.covered.shape
+        covered = int(self.covered.sum())
+        return (f"{w}x{h} texels, {covered / (w * h):.1%} covered by the low-poly uvs, "
+                f"{int(self.hit.sum()) / max(covered, 1):.1%} of those found the high-poly surface "
+                f"(cage {self.cage:g}, max distance {self.max_distance:g})")
+
+
+def uv_tangents(vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each triangle's ``(dp_du, dp_dv)`` from its uvs, float64 ``(F, 3)``, as Mitsuba 3.9.1 forms them.
+
+    With ``dp0 = p1 − p0``, ``dp1 = p2 − p0``, ``duv0 = uv1 − uv0``,
+    ``duv1 = uv2 − uv0`` and ``det = duv0.x·duv1.y − duv0.y·duv1.x``:
+    ``dp_du = (duv1.y·dp0 − duv0.y·dp1)/det``, ``dp_dv = (duv0.x·dp1 −
+    duv1.x·dp0)/det``; a triangle whose uvs are degenerate (det = 0) takes
+    :func:`~phongref.models.coordinate_system` of its face normal. Constant
+    over each triangle (Mitsuba 3.9.1 has no per-vertex tangents).
+    """
+    v = np.asarray(vertices, np.float32).astype(np.float64)[faces]
+    uv = np.asarray(uvs, np.float32).astype(np.float64)[faces]
+    dp0, dp1 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+    duv0, duv1 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    det = duv0[:, 0] * duv1[:, 1] - duv0[:, 1] * duv1[:, 0]
+    ok = (det != 0)[:, None]
+    inv = 1.0 / np.where(det != 0, det, 1.0)[:, None]
+    cross = np.cross(dp0, dp1)
+    length = np.linalg.norm(cross, axis=1, keepdims=True)
+    ng = cross / np.where(length > 0, length, 1.0)
+    fs, ft = models.coordinate_system(ng)
+    dp_du = np.where(ok, (duv1[:, 1:2] * dp0 - duv0[:, 1:2] * dp1) * inv, fs)
+    dp_dv = np.where(ok, (duv0[:, 0:1] * dp1 - duv1[:, 0:1] * dp0) * inv, ft)
+    return dp_du, dp_dv
+
+
+@numba.njit(cache=True, nogil=True)
+def _coverage_kernel(uvs, faces, width, height, owner, bary, count):  # pragma: no cover - compiled
+    eps = 1e-12
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        # Texel space: texel (i, j) has its centre at (i + ½, j + ½).
+        ax, ay = uvs[a, 0] * width, uvs[a, 1] * height
+        bx, by = uvs[b, 0] * width, uvs[b, 1] * height
+        cx, cy = uvs[c, 0] * width, uvs[c, 1] * height
+        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        if area == 0.0:
+            continue
+        inv = 1.0 / area
+        i0 = max(0, int(math.floor(min(ax, bx, cx) - 0.5)))
+        i1 = min(width - 1, int(math.ceil(max(ax, bx, cx) - 0.5)))
+        j0 = max(0, int(math.floor(min(ay, by, cy) - 0.5)))
+        j1 = min(height - 1, int(math.ceil(max(ay, by, cy) - 0.5)))
+        for j in range(j0, j1 + 1):
+            py = j + 0.5
+            for i in range(i0, i1 + 1):
+                px = i + 0.5
+                w1 = ((px - ax) * (cy - ay) - (py - ay) * (cx - ax)) * inv
+                w2 = ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) * inv
+                w0 = 1.0 - w1 - w2
+                if w0 < -eps or w1 < -eps or w2 < -eps:
+                    continue
+                if owner[j, i] < 0:
+                    owner[j, i] = f
+                    bary[j, i, 0] = w1
+                    bary[j, i, 1] = w2
+                if w0 > 1e-6 and w1 > 1e-6 and w2 > 1e-6:  # strictly inside: shared edges do not count
+                    count[j, i] += 1
+
+
+def uv_coverage(uvs: np.ndarray, faces: np.ndarray, width: int, height: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which triangle's uv triangle covers each texel centre, and where.
+
+    Returns ``owner`` ``(H, W)`` int32 (the first covering triangle, -1 for
+    none), ``bary`` ``(H, W, 2)`` float64 ``(b1, b2)`` of the centre in it, and
+    ``count`` ``(H, W)`` int32: how many triangles hold the centre strictly
+    inside (more than 1 where uvs overlap). Texel centres on a shared edge
+    belong to the first triangle.
+    """
+    owner = np.full((height, width), -1, np.int32)
+    bary = np.zeros((height, width, 2), np.float64)
+    count = np.zeros((height, width), np.int32)
+    _coverage_kernel(np.ascontiguousarray(uvs, np.float64), np.ascontiguousarray(faces, np.int64),
+                     width, height, owner, bary, count)
+    return owner, bary, count
+
+
+def _extent(vertices: np.ndarray) -> float:
+    return float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+
+
+def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int] = 1024,
+                    cage: float | None = None, max_distance: float | None = None,
+                    names: tuple[str, str] = ("HIGH", "LOW")) -> BakeResult:
+    """Bake ``high``'s normals into ``low``'s uv layout as a tangent-space normal map (module doc).
+
+    Parameters
+    ----------
+    high, low
+        Meshes in the same space (vertices, faces, unit vertex normals; ``low``
+        needs uvs): a :class:`~phongref.scene.meshes.Mesh` or a scene's
+        :class:`~phongref.scene.MeshObject`.
+    size
+        The map's width and height in texels (one number: square).
+    cage
+        How far out along the low-poly normal each ray starts. Default: 2 % of
+        the low-poly mesh's bounding-box diagonal.
+    max_distance
+        How far below the cage surface a hit may lie (the ray's length is
+        ``cage + max_distance``). Default: twice the cage.
+    names
+        What to call the two meshes in messages (their files).
+
+    Raises
+    ------
+    BakeError
+        No uvs on ``low``, a size out of range, uvs covering no texel, or
+        meshes that do not overlap (fewer than half the covered texels find
+        the high-poly surface).
+    """
+    from phongref.native.bvh import build_bvh
+
+    hi_name, lo_name = names
+    width, height = (size, size) if isinstance(size, int) else size
+    for what, n in (("width", width), ("height", height)):
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= MAX_BAKE_SIZE:
+            raise BakeError(f"size: the map's {what} must be a whole number in 1..{MAX_BAKE_SIZE}, got {n!r}")
+    if low.uvs is None:
+        raise BakeError(f"{lo_name}: the low-poly mesh has no uvs: a normal map is laid out in them")
+    lo_v = np.asarray(low.vertices, np.float32).astype(np.float64)
+    extent = _extent(lo_v)
+    if cage is None:
+        cage = 0.02 * extent
+    if max_distance is None:
+        max_distance = 2.0 * cage
+    for what, value in (("cage", cage), ("max-distance", max_distance)):
+        if not math.isfinite(value) or value < 0:
+            raise BakeError(f"--{what}: must be a finite distance >= 0, got {value!r}")
+    if cage + max_distance <= 0:
+        raise BakeError("--cage and --max-distance are both 0: the rays would have no length")
+
+    owner, bary, count = uv_coverage(low.uvs, low.faces, width, height)
+    covered = owner >= 0
+    if not covered.any():
+        raise BakeError(f"{lo_name}: its uvs cover no texel of the {width}x{height} map "
+                        "(all outside [0, 1]² or degenerate)")
+    overlap = int((count > 1).sum())
+    if overlap:
+        warnings.warn(f"{lo_name}: {overlap} texels lie in more than one triangle's uvs (overlapping "
+                      "uvs): each takes the first triangle's normal", BakeWarning, stacklevel=2)
+
+    rows, cols = np.nonzero(covered)
+    face = owner[rows, cols]
+    b = bary[rows, cols]
+    corners = low.faces[face]
+    w = np.stack([1.0 - b[:, 0] - b[:, 1], b[:, 0], b[:, 1]], axis=1)
+    P = np.einsum("nk,nkc->nc", w, lo_v[corners])
+    lo_n = np.asarray(low.normals, np.float32).astype(np.float64)
+    N = np.einsum("nk,nkc->nc", w, lo_n[corners])
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    dp_du, _ = uv_tangents(low.vertices, low.faces, low.uvs)
+    s, t = models.tangent_frame(N, dp_du[face])
+
+    hi_v = np.asarray(high.vertices, np.float32)
+    hi_f = np.asarray(high.faces, np.int32)
+    bvh = build_bvh(hi_v, hi_f)
+    e = hi_v.astype(np.float64)[hi_f]
+    hi_ng = np.cross(e[:, 1] - e[:, 0], e[:, 2] - e[:, 0])
+    origin = P + cage * N
+    direction = -N
+    remaining = np.full(len(P), cage + max_distance)
+    found = np.full(len(P), -1, np.int32)
+    hit_b = np.zeros((len(P), 2), np.float64)
+    todo = np.arange(len(P))
+    o = origin.copy()
+    for _ in range(_BACK_FACE_SKIPS):
+        if not todo.size:
+            break
+        t_hit, prim, _, _ = bvh.intersect(o[todo], direction[todo], remaining[todo])
+        ok = prim >= 0
+        todo, t_hit, prim = todo[ok], t_hit[ok].astype(np.float64), prim[ok]
+        front = np.einsum("nc,nc->n", hi_ng[prim], direction[todo]) < 0
+        exact = _exact_barycentrics(hi_v, hi_f, prim[front], o[todo[front]], direction[todo[front]])
+        found[todo[front]] = prim[front]
+        hit_b[todo[front]] = exact
+        # A back face (the inside of a fold, or a stray shell): go on past it.
+        back = todo[~front]
+        step = t_hit[~front] * (1 + 1e-6) + 1e-7 * extent
+        o[back] += step[:, None] * direction[back]
+        remaining[back] -= step
+        keep = remaining[back] > 0
+        todo = back[keep]
+    hit = found >= 0
+    if hit.sum() < 0.5 * len(P):
+        raise BakeError(f"{hi_name} and {lo_name} do not overlap: only {int(hit.sum())} of {len(P)} covered "
+                        f"texels ({hit.mean():.1%}) found the high-poly surface within the cage {cage:g} "
+                        f"and max distance {max_distance:g} (they must be in the same place and scale; "
+                        f"or raise --cage / --max-distance)")
+    if not hit.all():
+        warnings.warn(f"{hi_name}: {int((~hit).sum())} of {len(P)} covered texels found no high-poly surface "
+                      f"within the cage {cage:g} and max distance {max_distance:g}; they are flat "
+                      "(0.5, 0.5, 1)", BakeWarning, stacklevel=2)
+    n_l = np.zeros((len(P), 3))
+    n_l[:, 2] = 1.0
+    if hit.any():
+        hi_n = np.asarray(high.normals, np.float32).astype(np.float64)[hi_f[found[hit]]]
+        hb = hit_b[hit]
+        wh = np.stack([1.0 - hb[:, 0] - hb[:, 1], hb[:, 0], hb[:, 1]], axis=1)
+        n_h = np.einsum("nk,nkc->nc", wh, hi_n)
+        n_h /= np.maximum(np.linalg.norm(n_h, axis=1, keepdims=True), 1e-300)
+        n_l[hit] = np.stack([np.einsum("nc,nc->n", n_h, s[hit]), np.einsum("nc,nc->n", n_h, t[hit]),
+                             np.einsum("nc,nc->n", n_h, N[hit])], axis=1)
+    rgb = np.empty((height, width, 3))
+    rgb[rows, cols] = 0.5 * n_l + 0.5
+    hit_map = np.zeros((height, width), bool)
+    hit_map[rows, cols] = hit
+    _dilate(rgb, covered)
+    return BakeResult(rgb, covered, hit_map, overlap, float(cage), float(max_distance))
+
+
+def _exact_barycentrics(vertices, faces, prim, o, d) -> np.ndarray:
+    from phongref.native.bvh import exact_hits
+
+    if not len(prim):
+        return np.zeros((0, 2))
+    return exact_hits(vertices, faces, prim, o.astype(np.float32), d.astype(np.float32))[:, :2]
+
+
+def _dilate(rgb: np.ndarray, covered: np.ndarray) -> None:
+    """Fill every texel outside ``covered`` with its nearest covered texel's value (in place)."""
+    if covered.all():
+        return
+    from scipy import ndimage
+
+    _, (iy, ix) = ndimage.distance_transform_edt(~covered, return_indices=True)
+    rgb[~covered] = rgb[iy[~covered], ix[~covered]]
+
+
+def write_normal_map(path: str | Path, result: BakeResult) -> None:
+    """Write a baked map atomically: an 8-bit PNG of raw codes ``round(255·rgb)`` (no sRGB encoding),
+    or a float32 OpenEXR (the same values unquantised; textures read an EXR as stored)."""
+    import png
+
+    from phongref.image import atomic_path, write_exr
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".exr":
+        write_exr(path, result.rgb.astype(np.float32))
+        return
+    if suffix != ".png":
+        raise BakeError(f"{path}: a normal map is written as .png (8-bit, raw) or .exr (float)")
+    codes = np.round(np.clip(result.rgb, 0.0, 1.0) * 255).astype(np.uint8)
+    h, w = codes.shape[:2]
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        png.Writer(w, h, greyscale=False, bitdepth=8).write(f, codes.reshape(h, w * 3))

@@ -323,7 +323,7 @@ def _dilate(rgb: np.ndarray, covered: np.ndarray) -> None:
 
 
 def write_normal_map(path: str | Path, result: BakeResult) -> None:
-    """Write a baked map atomically: an 8-bit PNG of raw codes ``round(255·rgb)`` (no sRGB encoding),
+    """Write a baked map atomically: an 8-bit PNG of raw codes ``⌊255·rgb + ½⌋`` (no sRGB encoding),
     or a float32 OpenEXR (the same values unquantised; textures read an EXR as stored)."""
     import png
 
@@ -336,7 +336,9 @@ def write_normal_map(path: str | Path, result: BakeResult) -> None:
         return
     if suffix != ".png":
         raise BakeError(f"{path}: a normal map is written as .png (8-bit, raw) or .exr (float)")
-    codes = np.round(np.clip(result.rgb, 0.0, 1.0) * 255).astype(np.uint8)
+    # Nearest code, halves (a flat component: 127.5) up, so a flat texel is the usual (128, 128, 255)
+    # whatever the last bit of its float: no code decodes to exactly 0 (2·c/255 − 1).
+    codes = np.floor(np.clip(result.rgb, 0.0, 1.0) * 255 + (0.5 + 1e-4)).clip(0, 255).astype(np.uint8)
     h, w = codes.shape[:2]
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         png.Writer(w, h, greyscale=False, bitdepth=8).write(f, codes.reshape(h, w * 3))

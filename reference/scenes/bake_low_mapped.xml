@@ -8,7 +8,7 @@
         <point name="eye" x="0.0" y="0.6" z="4.2" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
-        <string name="bump_bsdfs" value="mat_clay=mat_clay@6feefeaa72909139" />
+        <string name="bump_bsdfs" value="mat_clay=mat_clay@92b64a22b8bd3b19" />
     </integrator>
     <sensor type="perspective">
         <float name="fov" value="40.0" />
@@ -40,7 +40,7 @@
             <rgb name="Od" value="0.75, 0.55, 0.4" />
             <rgb name="Os" value="1.0, 1.0, 1.0" />
             <string name="lobe" value="phong" />
-            <string name="phongref_token" value="mat_clay@6feefeaa72909139" />
+            <string name="phongref_token" value="mat_clay@92b64a22b8bd3b19" />
         </bsdf>
         <texture type="bitmap" name="normalmap">
             <string name="filename" value="bake_low_mapped.texture0.png" />

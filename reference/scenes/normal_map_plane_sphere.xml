@@ -8,7 +8,7 @@
         <point name="eye" x="0.0123" y="2.0" z="6.0" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
-        <string name="bump_bsdfs" value="mat_rough_floor=mat_rough_floor@5727239c1c5b3daf,mat_rough_ball=mat_rough_ball@1fa3808eac077571" />
+        <string name="bump_bsdfs" value="mat_rough_floor=mat_rough_floor@6036635c121628e6,mat_rough_ball=mat_rough_ball@1803c0cc37d2bf9b" />
     </integrator>
     <sensor type="perspective">
         <float name="fov" value="40.0" />
@@ -40,7 +40,7 @@
             <rgb name="Od" value="0.55, 0.6, 0.7" />
             <rgb name="Os" value="1.0, 1.0, 1.0" />
             <string name="lobe" value="phong" />
-            <string name="phongref_token" value="mat_rough_floor@5727239c1c5b3daf" />
+            <string name="phongref_token" value="mat_rough_floor@6036635c121628e6" />
         </bsdf>
         <texture type="bitmap" name="normalmap">
             <string name="filename" value="normal_map_plane_sphere.texture0.png" />
@@ -64,7 +64,7 @@
             <rgb name="Od" value="0.8, 0.35, 0.2" />
             <rgb name="Os" value="1.0, 1.0, 1.0" />
             <string name="lobe" value="phong" />
-            <string name="phongref_token" value="mat_rough_ball@1fa3808eac077571" />
+            <string name="phongref_token" value="mat_rough_ball@1803c0cc37d2bf9b" />
         </bsdf>
         <texture type="bitmap" name="normalmap">
             <string name="filename" value="normal_map_plane_sphere.texture0.png" />

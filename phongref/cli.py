@@ -469,9 +469,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the sphere galleries and the problems-of-interpolated-shading page")
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("gallery", help="render Foley's Kd / Ka / specular sphere figures and the shading "
-                       "modes (flat, Gouraud, Phong) with both renderers")
-    p.add_argument("which", nargs="?", default="all", choices=("kd", "ka", "specular", "shading", "all"))
+    p = sub.add_parser("gallery", help="render Foley's Kd / Ka / specular sphere figures, the shading "
+                       "modes (flat, Gouraud, Phong) and the normal-map baking demo with both renderers")
+    p.add_argument("which", nargs="?", default="all",
+                   choices=("kd", "ka", "specular", "shading", "baking", "all"))
     p.add_argument("-o", "--output", default="reports/gallery", help="folder (default: reports/gallery/)")
     p.add_argument("--encoding", choices=ENCODINGS, default="linear",
                    help="display encoding (default: linear, as Foley's figures)")

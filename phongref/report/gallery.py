@@ -26,7 +26,7 @@ from phongref.scene import Scene, parse_scene  # noqa: E402
 __all__ = ["FIGURES", "SETUP_NOTE", "Sphere", "Figure", "figure_spheres", "render_figure",
            "composite_png", "write_figure_files", "gallery_count", "resolve_keys", "build_gallery"]
 
-FIGURES = ("kd", "ka", "specular", "shading")
+FIGURES = ("kd", "ka", "specular", "shading", "baking")
 
 LIGHT_DIRECTION = [1.0, -1.0, -1.0]
 CAMERA = {"origin": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 32.0}
@@ -43,6 +43,8 @@ TITLES = {
                  "rows ks = 0.1, 0.25, 0.5 (ka + kd + ks may exceed 1: highlights saturate)"),
     "shading": ("Shading modes of a uv sphere: rows 8×6, 16×12, 64×48 quads; columns flat, Gouraud, "
                 "Phong (Foley §16.2.3–16.2.5)"),
+    "baking": ("Normal-map baking: a displaced sphere of 65 024 triangles, the 960-triangle sphere with the "
+               "normal map baked from it, and that sphere alone"),
 }
 
 #: Figures whose setup differs from SETUP_NOTE's.
@@ -52,6 +54,9 @@ NOTES = {
                 "the equator, whose edges would otherwise lie in the plane of the middle row of samples; "
                 "one white point light at (-3, 3, 5), fatt = 1; ka = 0.2, kd = 0.6, ks = 0.4, n = 20, "
                 "Od = (0.8, 0.2, 0.1), Ia = 0.3) at the figure's size, in each shading mode."),
+    "baking": ("Each cell: one of the setups bake_high, bake_low_mapped, bake_low at the figure's size "
+               "(3:4). The map (512 × 256 texels, 8-bit) was baked by 'phongref bake bake_high#0 "
+               "bake_low#0 --size 512x256' in Mitsuba 3.9.1's tangent frame."),
 }
 
 
@@ -75,6 +80,7 @@ class Figure:
     spheres: list[Sphere]
     comparisons: list[Comparison]
     study: list | None = None  # the shading figure's error study (shading_modes.StudyPoint)
+    baking: object | None = None  # the baking figure's study (baking.BakingStudy)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -121,6 +127,11 @@ def figure_spheres(key: str, size: int = 128, spp: int = 4) -> list[Sphere]:
                        f"{seg}×{rings} {mode}", r, c,
                        sphere_scene(rings, seg, mode, (size, max(1, 3 * size // 4)), spp))
                 for r, (rings, seg) in enumerate(GRID) for c, mode in enumerate(MODES)]
+    if key == "baking":
+        from phongref.report.baking import LABELS, baking_scenes
+
+        return [Sphere(name, LABELS[name], 0, c, scene)
+                for c, (name, scene) in enumerate(baking_scenes((size, max(1, 3 * size // 4)), spp).items())]
     raise PhongrefError(f"unknown gallery {key!r}; choose one of {', '.join(FIGURES)} or all")
 
 
@@ -138,7 +149,12 @@ def render_figure(key: str, size: int = 128, spp: int = 4, variant: str | None =
         from phongref.report.shading_modes import error_study
 
         study = error_study((size, max(1, 3 * size // 4)), spp)
-    return Figure(key, TITLES[key], spheres, comparisons, study)
+    baking = None
+    if key == "baking":
+        from phongref.report.baking import baking_study
+
+        baking = baking_study(*(c.native for c in comparisons))
+    return Figure(key, TITLES[key], spheres, comparisons, study, baking)
 
 
 def composite_png(path: Path, figure: Figure, which: str, encoding: str) -> None:
@@ -181,6 +197,7 @@ def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
     for cell in cells:
         grid[cell["row"]][cell["col"]] = cell
     data = {"key": figure.key, "title": figure.title, "note": NOTES.get(figure.key), "study": None,
+            "baking": None,
             "passed": figure.passed,
             "grid": grid,
             "cells": cells, "native": f"{figure.key}-native.png",
@@ -191,6 +208,11 @@ def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
         error_plot_png(out / f"{figure.key}-error.png", figure.study)
         data["study"] = {"plot": f"{figure.key}-error.png", "modes": MODES, "points": figure.study,
                          "slopes": {m: fitted_slope(figure.study, m) for m in MODES}}
+    if figure.baking is not None:
+        from phongref.report.baking import OUTLINE_PIXELS, error_map_png
+
+        error_map_png(out / f"{figure.key}-error.png", *(c.native for c in figure.comparisons))
+        data["baking"] = {"plot": f"{figure.key}-error.png", "study": figure.baking, "band": OUTLINE_PIXELS}
     return data
 
 

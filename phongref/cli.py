@@ -335,7 +335,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_show(args: argparse.Namespace) -> int:
     """Print a built-in setup's TOML file as it stands (to render it elsewhere).
 
-    A mesh or texture file named relative to the setup is printed as an
+    A mesh, texture, height or normal-map file named relative to the setup is printed as an
     absolute path, so the TOML works wherever it is saved (on this machine).
     """
     import json
@@ -348,7 +348,7 @@ def cmd_show(args: argparse.Namespace) -> int:
         name = json.loads(m.group(2))
         return m.group(1) + json.dumps(str((path.parent / name).resolve()), ensure_ascii=False)
 
-    print(re.sub(r'\b((?:file|bitmap)\s*=\s*)("(?:[^"\\]|\\.)*")', absolute, text), end="")
+    print(re.sub(r'\b((?:file|bitmap|normal_map)\s*=\s*)("(?:[^"\\]|\\.)*")', absolute, text), end="")
     return EXIT_OK
 
 

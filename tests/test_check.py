@@ -380,8 +380,8 @@ def test_show_parses_as_the_same_scene(capsys, name):
     assert rc == 0 and err == ""
     text = setups.path(name).read_text(encoding="utf-8")
     # Unchanged, except that a mesh file is named by its absolute path (the TOML works anywhere).
-    relative = re.compile(r'\b(file|bitmap) = "(?!/)[^"]*"')
-    same = [a == b or (relative.search(a) and relative.sub("", a) == re.sub(r'\b(file|bitmap) = "/[^"]*"', "", b))
+    relative = re.compile(r'\b(file|bitmap|normal_map) = "(?!/)[^"]*"')
+    same = [a == b or (relative.search(a) and relative.sub("", a) == re.sub(r'\b(file|bitmap|normal_map) = "/[^"]*"', "", b))
             for a, b in zip(text.splitlines(), out.splitlines(), strict=True)]
     assert all(same) and (out == text) == (relative.search(text) is None)
     shown = parse_scene(tomllib.loads(out))

@@ -26,10 +26,10 @@ def chosen_pixels(scene, count=40):
     return picks
 
 
-# The oracle has no texture lookups or bump maps: those are held to hand-computed texels
-# (test_textures.py) and to Blinn's formula written out (test_bump.py).
+# The oracle has no texture lookups, bump or normal maps: those are held to hand-computed texels
+# (test_textures.py), to Blinn's formula written out (test_bump.py) and to the frame by hand (test_normal_maps.py).
 @pytest.mark.parametrize("name", [n for n in setups.names() if not any(
-    m.textures or m.bump for m in setups.load(n).materials.values())])
+    m.textures or m.perturbed for m in setups.load(n).materials.values())])
 def test_setup_matches_closed_form(name):
     scene = setups.load(name).with_render(width=96, height=72, spp=1)
     image = render(scene)

@@ -360,6 +360,8 @@ def _bake_mesh(spec: str):
         where, _, index = spec.rpartition("#")
         name, scene = setups.resolve(where)
         try:
+            if not index.isdigit():  # "-1" is not an object number here
+                raise ValueError(index)
             obj = scene.objects[int(index)]
         except (ValueError, IndexError):
             raise PhongrefError(f"{spec}: {name} has objects 0..{len(scene.objects) - 1}; "

@@ -47,6 +47,15 @@ def test_a_mesh_baked_onto_itself_is_flat_everywhere_it_covers(tmp_path):
         assert (codes.reshape(64, 64, 3)[r.covered] == (128, 128, 255)).all()
 
 
+def test_a_crinkled_mesh_baked_onto_itself_is_flat_too():
+    # Near a displaced sphere's poles the bumps are steep: a cage ray's first hit can be a neighbouring
+    # bump. The hit nearest the low-poly surface is the surface itself.
+    mesh = meshes.displace(meshes.uv_sphere(48, 96), ProceduralHeight("noise", (24.0, 12.0), 7), 0.03)
+    r = bake_normal_map(mesh, mesh, (128, 64))
+    assert r.hit[r.covered].all()
+    assert np.abs(r.normals[r.covered] - [0, 0, 1]).max() < 1e-5
+
+
 def test_a_sphere_baked_onto_its_low_poly_gives_the_analytic_normals_within_a_degree(tmp_path):
     high = meshes.uv_sphere(96, 192)
     # Vertex normals tilted towards +z by up to ~17°: the map must turn them back to the sphere's.
@@ -95,6 +104,10 @@ def test_bake_errors_and_warnings():
         bake_normal_map(far, LOW, 16, names=("far.ply", "low.ply"))
     with pytest.raises(BakeError, match="size"):
         bake_normal_map(LOW, LOW, 0)
+    with pytest.raises(BakeError, match="--cage: must be > 0"):
+        bake_normal_map(LOW, LOW, 16, cage=0.0)
+    with pytest.raises(BakeError, match="--max-distance"):
+        bake_normal_map(LOW, LOW, 16, max_distance=1e300)
     outside = meshes.Mesh(LOW.vertices, LOW.faces, LOW.normals, LOW.uvs + np.float32(5), "out.ply")
     with pytest.raises(BakeError, match="cover no texel"):
         bake_normal_map(LOW, outside, 16, names=("a", "out.ply"))
@@ -142,6 +155,8 @@ def test_the_bake_command(tmp_path):
     proc = run_cli("bake", str(high), str(low), "-o", str(tmp_path / "n.jpg"))
     assert proc.returncode == 2 and ".png" in proc.stderr and proc.stderr.count("\n") == 1
     proc = run_cli("bake", "bake_low#7", str(low), "-o", str(out))
+    assert proc.returncode == 2 and "objects 0..0" in proc.stderr
+    proc = run_cli("bake", "bake_low#-1", str(low), "-o", str(out))
     assert proc.returncode == 2 and "objects 0..0" in proc.stderr
     proc = run_cli("bake", "bump_noise#0", str(low), "-o", str(out))
     assert proc.returncode == 2 and "not a mesh" in proc.stderr

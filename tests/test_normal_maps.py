@@ -131,12 +131,22 @@ def test_normal_maps_equal_mitsubas(tmp_path, objects, filter_):
     ({"bitmap": "FILE", "wrap": "tile"}, "materials.m.normal_map.wrap", "must be one of"),
     ({"bitmap": "FILE", "gamma": 2.2}, "materials.m.normal_map.gamma", "unknown key"),
     ("DOWN", "materials.m.normal_map", "not a tangent-space normal map"),
+    ("GREY", "materials.m.normal_map.bitmap", "greyscale"),
+    ("ZERO", "materials.m.normal_map.bitmap", "zero-length normal"),
+    ("DIR", "materials.m.normal_map.bitmap", "a directory"),
     (17, "materials.m.normal_map", "must be a table"),
 ])
 def test_bad_normal_maps_are_one_error_naming_the_key(tmp_path, value, key, words):
     good = constant_map(tmp_path, (128, 128, 255))
     down = constant_map(tmp_path, (128, 128, 60), "down.png")
-    value = {"FILE": good, "DOWN": down}.get(value, value) if isinstance(value, str) else value
+    grey = tmp_path / "grey.png"
+    png.from_array(np.full((4, 4), 200, np.uint8), "L").save(str(grey))
+    from phongref.image import write_exr
+
+    write_exr(tmp_path / "zero.exr", np.float32([[[0.5, 0.5, 1.0], [0.5, 0.5, 0.5]]]))
+    names = {"FILE": good, "DOWN": down, "GREY": str(grey), "ZERO": str(tmp_path / "zero.exr"),
+             "DIR": str(tmp_path)}
+    value = names.get(value, value) if isinstance(value, str) else value
     if isinstance(value, dict):
         value = {k: good if v == "FILE" else v for k, v in value.items()}
     with pytest.raises(SceneError) as err:

@@ -170,15 +170,26 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
 BITMAP_RATE_MAX_REL = 3e-7
 
 
+#: A procedural height of frequency f (cycles per unit of uv) counts as a bitmap of this many times
+#: f texels per unit: measured with a hostile user's scenes, noise at f = 64 differed by 1.7e-4 to
+#: 2.4e-4 of the max and a sine at 256 by up to 2.3e-3 (float32 phase times the height's slope).
+PROCEDURAL_TEXELS_PER_CYCLE = 32
+
+
 def bitmap_rate(scene) -> float:
-    """The finest bitmap of a scene's materials: texels per unit of uv, ``max(scale_u·W, scale_v·H)``."""
-    from phongref.scene import Bitmap
+    """The finest bitmap of a scene's materials: texels per unit of uv, ``max(scale_u·W, scale_v·H)``.
+
+    A procedural bump height counts as :data:`PROCEDURAL_TEXELS_PER_CYCLE` texels per cycle.
+    """
+    from phongref.scene import Bitmap, ProceduralHeight
 
     maps = [t for m in scene.materials.values() for t in m.textures.values() if isinstance(t, Bitmap)]
     maps += [m.bump.height for m in scene.materials.values()
              if m.bump is not None and isinstance(m.bump.height, Bitmap)]
     maps += [m.normal_map for m in scene.materials.values() if m.normal_map is not None]
     rates = [max(t.scale[0] * t.data.shape[1], t.scale[1] * t.data.shape[0]) for t in maps]
+    rates += [PROCEDURAL_TEXELS_PER_CYCLE * max(m.bump.height.frequency) for m in scene.materials.values()
+              if m.bump is not None and isinstance(m.bump.height, ProceduralHeight)]
     return max(rates, default=0.0)
 
 

@@ -7,8 +7,9 @@ layout (row ``j`` at ``v = (j + ½)/H``: no flip, as the renderers read it):
    and its barycentrics, hence the surface point ``P`` and the interpolated,
    normalised normal ``N``;
 2. cast a ray from ``P + cage·N`` along ``−N`` against the high-poly mesh
-   (its BVH), keep the nearest front-facing hit (the high-poly face normal
-   against the ray) within ``cage + max_distance``;
+   (its BVH), keep the front-facing hit (the high-poly face normal against
+   the ray) nearest the low-poly surface (``|t − cage|`` least) within
+   ``cage + max_distance``;
 3. express the high-poly's interpolated normal there in the low-poly's
    tangent frame — ``s = normalize(dp_du − N(N·dp_du))`` of the triangle's
    uv derivatives, ``t = N × s`` (:func:`phongref.models.tangent_frame`), the
@@ -43,8 +44,10 @@ __all__ = ["BakeError", "BakeWarning", "BakeResult", "bake_normal_map", "uv_cove
 
 #: The largest map phongref bakes, per side.
 MAX_BAKE_SIZE = 8192
-#: Retries past a back face before a texel gives up on finding a front face.
-_BACK_FACE_SKIPS = 8
+#: How many surfaces one cage ray goes through, at most, looking for the one nearest the low-poly surface.
+_MAX_CROSSINGS = 16
+#: The largest cage or ray distance (phongref's coordinate bound).
+MAX_BAKE_DISTANCE = 1e6
 
 
 class BakeError(PhongrefError):
@@ -222,9 +225,12 @@ def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int]
     for what, value in (("cage", cage), ("max-distance", max_distance)):
         if not math.isfinite(value) or value < 0:
             raise BakeError(f"--{what}: must be a finite distance >= 0, got {value!r}")
-    if cage + max_distance <= 0:
-        raise BakeError("--cage and --max-distance are both 0: the rays would have no length")
-
+        if value > MAX_BAKE_DISTANCE:
+            raise BakeError(f"--{what}: {value:g} is beyond ±{MAX_BAKE_DISTANCE:g} (float32 rays would lose "
+                            "the surface)")
+    if cage <= 0:
+        raise BakeError("--cage: must be > 0: each ray starts on the low-poly surface moved out by the cage, "
+                        "and a ray that starts on a surface cannot see it")
     owner, bary, count = uv_coverage(low.uvs, low.faces, width, height)
     covered = owner >= 0
     if not covered.any():
@@ -254,28 +260,36 @@ def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int]
     hi_ng = np.cross(e[:, 1] - e[:, 0], e[:, 2] - e[:, 0])
     origin = P + cage * N
     direction = -N
-    remaining = np.full(len(P), cage + max_distance)
+    length = cage + max_distance
     found = np.full(len(P), -1, np.int32)
     hit_b = np.zeros((len(P), 2), np.float64)
+    best = np.full(len(P), np.inf)  # |t − cage| of the best front face so far
+    travelled = np.zeros(len(P))
     todo = np.arange(len(P))
     o = origin.copy()
-    for _ in range(_BACK_FACE_SKIPS):
+    # Every surface crossed by the ray, in order, until the first front face beyond the low-poly
+    # surface (t ≥ cage): of the front faces met, the one nearest the low-poly surface wins. The
+    # first hit from the cage alone (Blender's rule) takes a neighbouring bump that rises above
+    # the cage ray's start where a surface is crinkled (a mesh baked onto itself then is not flat).
+    for _ in range(_MAX_CROSSINGS):
         if not todo.size:
             break
-        t_hit, prim, _, _ = bvh.intersect(o[todo], direction[todo], remaining[todo])
+        t_hit, prim, _, _ = bvh.intersect(o[todo], direction[todo], length - travelled[todo])
         ok = prim >= 0
         todo, t_hit, prim = todo[ok], t_hit[ok].astype(np.float64), prim[ok]
+        t_total = travelled[todo] + t_hit
         front = np.einsum("nc,nc->n", hi_ng[prim], direction[todo]) < 0
-        exact = _exact_barycentrics(hi_v, hi_f, prim[front], o[todo[front]], direction[todo[front]])
-        found[todo[front]] = prim[front]
-        hit_b[todo[front]] = exact
-        # A back face (the inside of a fold, or a stray shell): go on past it.
-        back = todo[~front]
-        step = t_hit[~front] * (1 + 1e-6) + 1e-7 * extent
-        o[back] += step[:, None] * direction[back]
-        remaining[back] -= step
-        keep = remaining[back] > 0
-        todo = back[keep]
+        closer = front & (np.abs(t_total - cage) < best[todo])
+        better = todo[closer]
+        best[better] = np.abs(t_total[closer] - cage)
+        found[better] = prim[closer]
+        hit_b[better] = _exact_barycentrics(hi_v, hi_f, prim[closer], o[better], direction[better])
+        go_on = ~(front & (t_total >= cage))  # past the low-poly surface: later hits are farther
+        todo, t_hit = todo[go_on], t_hit[go_on]
+        step = t_hit * (1 + 1e-6) + 1e-7 * extent
+        o[todo] += step[:, None] * direction[todo]
+        travelled[todo] += step
+        todo = todo[travelled[todo] < length]
     hit = found >= 0
     if hit.sum() < 0.5 * len(P):
         raise BakeError(f"{hi_name} and {lo_name} do not overlap: only {int(hit.sum())} of {len(P)} covered "

@@ -449,8 +449,20 @@ def _parse_normal_map(t: _Table) -> Bitmap:
         b = _Table({"bitmap": t.raw("normal_map")}, t.key("normal_map"), t.source)
     else:
         b = t.table("normal_map")
+    from phongref.scene.textures import colour_planes
+
     out = _height_bitmap(t, b, "normal map", allow_nearest=True)
     b.finish()
+    if colour_planes(out.path) != 3:
+        raise b.error("bitmap", f"{out.path}: a greyscale image; a normal map needs three channels "
+                      "(RGB = (n + 1)/2)")
+    n_l = 2.0 * out.data.astype(np.float64) - 1.0
+    short = np.linalg.norm(n_l, axis=-1) < 1e-3
+    if short.any():
+        y, x = (int(i) for i in np.argwhere(short)[0])
+        raise b.error("bitmap", f"{out.path}: texel (row {y}, column {x}) decodes to a zero-length normal "
+                      f"({', '.join(f'{c:g}' for c in out.data[y, x])} → n = 2·rgb − 1 ≈ 0); "
+                      "no direction to shade with")
     z = out.data[..., 2]
     if (z * 2 - 1 <= 0).all():
         raise SceneError(t.source, t.key("normal_map"),

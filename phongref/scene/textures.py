@@ -16,7 +16,7 @@ import numpy as np
 from phongref.errors import PhongrefError
 from phongref.scene.model import Bitmap, MeshObject, Scene
 
-__all__ = ["MAX_TEXELS", "load_texture", "srgb_to_linear", "label_cells"]
+__all__ = ["MAX_TEXELS", "load_texture", "srgb_to_linear", "label_cells", "colour_planes"]
 
 #: The largest texture phongref reads (texels): 8192².
 MAX_TEXELS = 8192 * 8192
@@ -36,6 +36,8 @@ def load_texture(path: str | Path, raw: bool = False) -> np.ndarray:
     sRGB-decoded (height maps, as Mitsuba's ``raw`` bitmaps).
     """
     path = Path(path)
+    if path.is_dir():
+        raise PhongrefError(f"{path}: a directory, not a texture file")
     if not path.is_file():
         raise PhongrefError(f"{path}: no such texture file")
     suffix = path.suffix.lower()
@@ -63,6 +65,20 @@ def load_texture(path: str | Path, raw: bool = False) -> np.ndarray:
     if not np.isfinite(data).all() or (data < 0).any():
         raise PhongrefError(f"{path}: the texture holds negative or non-finite values")
     return np.ascontiguousarray(data, dtype=np.float32)
+
+
+def colour_planes(path: str | Path) -> int:
+    """How many colour channels a texture file holds: 1 (grey, grey + alpha PNG) or 3.
+
+    Mitsuba keeps a grey bitmap grey (it then has no ``eval_3``), so a map that
+    must be RGB (a normal map) is checked with this. Call after :func:`load_texture`.
+    """
+    if Path(path).suffix.lower() != ".png":
+        return 3  # phongref reads RGB and RGBA EXRs only
+    import png
+
+    _, _, _, info = png.Reader(filename=str(path)).read()
+    return 3 if info["planes"] >= 3 else 1
 
 
 def _rgba_exr(path: Path, refused: PhongrefError) -> np.ndarray:

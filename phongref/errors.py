@@ -25,3 +25,7 @@ class SceneError(PhongrefError, ValueError):
 
 class RenderError(PhongrefError, RuntimeError):
     """A renderer could not produce an image (e.g. Mitsuba is unusable)."""
+
+
+class SceneWarning(UserWarning):
+    """A scene that loads but holds something that will not show (e.g. kr with the local integrator)."""

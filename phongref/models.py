@@ -42,6 +42,9 @@ __all__ = [
     "coordinate_system",
     "tangent_frame",
     "normal_map_normal",
+    "reflect",
+    "refract",
+    "fresnel_dielectric",
 ]
 
 
@@ -357,3 +360,59 @@ def normal_map_normal(n_l: ArrayLike, s: ArrayLike, t: ArrayLike, n: ArrayLike) 
     n_l, s, t, n = (np.asarray(a, dtype=np.float64) for a in (n_l, s, t, n))
     out = n_l[..., :1] * s + n_l[..., 1:2] * t + n_l[..., 2:3] * n
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def reflect(d: ArrayLike, n: ArrayLike) -> np.ndarray:
+    """The mirror direction ``R = d − 2(d·n)n`` of an incident direction ``d`` about the unit normal ``n``.
+
+    Whitted (1980), eq. 1's reflected ray; either side of ``n`` works.
+
+    >>> reflect([1.0, -1.0, 0.0], [0.0, 1.0, 0.0]).tolist()
+    [1.0, 1.0, 0.0]
+    """
+    d, n = np.asarray(d, np.float64), np.asarray(n, np.float64)
+    return d - 2 * np.sum(d * n, axis=-1, keepdims=True) * n
+
+
+def refract(d: ArrayLike, n: ArrayLike, eta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Snell's law for a unit ``d`` through a surface whose unit normal ``n`` faces the incoming side.
+
+    ``eta = η_i/η_t`` (outside over inside when entering). With
+    ``cos θ_i = −d·n`` and ``sin² θ_t = η²(1 − cos² θ_i)``: ``T = η·d +
+    (η·cos θ_i − cos θ_t)·n`` (Whitted 1980; Heckbert's form). Returns
+    ``(T, tir)``: where ``sin² θ_t > 1`` (total internal reflection) ``T`` is 0
+    and ``tir`` True.
+
+    >>> T, tir = refract([0.0, -1.0, 0.0], [0.0, 1.0, 0.0], 1 / 1.5)
+    >>> T.tolist(), bool(tir)
+    ([0.0, -1.0, 0.0], False)
+    """
+    d, n = np.asarray(d, np.float64), np.asarray(n, np.float64)
+    eta = np.asarray(eta, np.float64)
+    cos_i = -np.sum(d * n, axis=-1)
+    sin2_t = eta * eta * np.maximum(0.0, 1.0 - cos_i * cos_i)
+    tir = sin2_t > 1.0
+    cos_t = np.sqrt(np.maximum(0.0, 1.0 - sin2_t))
+    T = eta[..., None] * d + (eta * cos_i - cos_t)[..., None] * n
+    return np.where(tir[..., None], 0.0, T), tir
+
+
+def fresnel_dielectric(cos_i: ArrayLike, eta: ArrayLike) -> np.ndarray:
+    """Exact unpolarised Fresnel reflectance ``F = (r_s² + r_p²)/2`` of a dielectric boundary.
+
+    ``cos_i`` is the cosine of the incident angle (≥ 0), ``eta = η_i/η_t``;
+    ``r_s = (η_i cos θ_i − η_t cos θ_t)/(η_i cos θ_i + η_t cos θ_t)``,
+    ``r_p = (η_t cos θ_i − η_i cos θ_t)/(η_t cos θ_i + η_i cos θ_t)``
+    (Hecht, *Optics*, §4.6), written with η = η_i/η_t. ``F = 1`` beyond the
+    critical angle; at normal incidence ``((1 − η)/(1 + η))²``.
+
+    >>> round(float(fresnel_dielectric(1.0, 1 / 1.5)), 6)
+    0.04
+    """
+    cos_i = np.clip(np.asarray(cos_i, np.float64), 0.0, 1.0)
+    eta = np.asarray(eta, np.float64)
+    sin2_t = eta * eta * (1.0 - cos_i * cos_i)
+    cos_t = np.sqrt(np.maximum(0.0, 1.0 - sin2_t))
+    rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
+    rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
+    return np.where(sin2_t >= 1.0, 1.0, 0.5 * (rs * rs + rp * rp))

@@ -164,6 +164,8 @@ def _integrator(scene: Scene) -> dict[str, Any]:
         "shadows": scene.render.shadows,
         "eye": Point(_t(scene.camera.origin)),
     }
+    if scene.render.integrator == "whitted":
+        integ.update({"whitted": True, "max_depth": scene.render.max_depth})
     for i, light in enumerate(scene.lights):
         if isinstance(light, PointLight):
             c1, c2, c3, clamp = light.attenuation.polynomial()
@@ -280,6 +282,9 @@ def translate(scene: Scene) -> dict[str, Any]:
             "ks": _field(mat.ks, False), "n": mat.n,
             "Od": _field(mat.Od, True), "Os": _field(mat.Os, True), "lobe": mat.lobe,
         }
+        if scene.render.integrator == "whitted":  # Whitted's coefficients, only where they are read
+            classic.update({"kr": Rgb(_t(mat.kr)), "kt": Rgb(_t(mat.kt)), "ior": mat.ior,
+                            "fresnel": mat.fresnel})
         if not mat.perturbed:
             tree[material_id(name)] = classic
             continue

@@ -46,6 +46,18 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
     """
     r = scene.render
     origin, d = primary_rays(scene.camera, r.width, r.height, r.strata, rows, cols)
+    if r.integrator == "whitted":
+        from phongref.native.whitted import trace_whitted
+
+        radiance, tree = trace_whitted(scene, geometry, tables, origin, d, labels=labels)
+        radiance = np.ascontiguousarray(radiance.T)
+        if not labels:
+            return radiance, None
+        lab = np.zeros((d.shape[0], LABEL_LIGHTS + len(scene.lights)), dtype=np.int32)
+        lab[:, 0] = np.where(tree[1] >= 0, tree[1], NO_OBJECT)
+        lab[:, 1] = tree[0]  # the ray-tree path (see phongref.native.whitted)
+        lab[:, LABEL_LIGHTS:] = tree[2]
+        return radiance, lab
     if raster is None:
         idx, hits = geometry.trace(origin, d, want_uv=tables.needs_uv)
     else:

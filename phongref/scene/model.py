@@ -99,13 +99,20 @@ class Attenuation:
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """Image size, samples per pixel (a perfect square), background, shadows."""
+    """Image size, samples per pixel (a perfect square), background, shadows, integrator.
+
+    ``integrator`` is ``"local"`` (the local model at the first hit) or
+    ``"whitted"`` (Whitted 1980: the local model plus reflected and refracted
+    rays, to ``max_depth`` of them along any path; shadow rays always).
+    """
 
     width: int = 128
     height: int = 128
     spp: int = 1
     background: RGB = (0.0, 0.0, 0.0)
     shadows: bool = False
+    integrator: Literal["local", "whitted"] = "local"
+    max_depth: int = 5
 
     @property
     def strata(self) -> int:
@@ -265,6 +272,12 @@ class Material:
     Os: RGB | Texture = (1.0, 1.0, 1.0)
     lobe: Literal["phong", "blinn"] = "phong"
     bump: Bump | None = None
+    #: Whitted's reflected- and transmitted-ray coefficients, the inside's index of refraction,
+    #: and whether kr, kt are replaced by the exact Fresnel F and 1 − F.
+    kr: RGB = (0.0, 0.0, 0.0)
+    kt: RGB = (0.0, 0.0, 0.0)
+    ior: float = 1.0
+    fresnel: bool = False
     #: A tangent-space normal map, read raw: ``n_l = 2·rgb − 1`` in the frame (s, t, n).
     normal_map: Bitmap | None = None
 

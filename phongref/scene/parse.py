@@ -10,6 +10,7 @@ import math
 import os
 import stat
 import sys
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from phongref.errors import PhongrefError, SceneError
+from phongref.errors import PhongrefError, SceneError, SceneWarning
 from phongref.scene.model import (
     LOBES,
     MAX_ATTENUATION,
@@ -225,8 +226,14 @@ def _parse_render(t: _Table) -> RenderSettings:
         height=t.integer("height", RenderSettings.height, maximum=MAX_SIZE),
         spp=t.integer("spp", RenderSettings.spp),
         background=t.rgb("background", list(RenderSettings.background)),
-        shadows=t.boolean("shadows", RenderSettings.shadows),
+        # Whitted's model has shadow rays (S_j): on unless the file turns them off.
+        shadows=t.boolean("shadows", t.data.get("integrator") == "whitted"),
+        integrator=t.string("integrator", RenderSettings.integrator, choices=INTEGRATORS),  # type: ignore[arg-type]
+        max_depth=t.integer("max_depth", RenderSettings.max_depth, minimum=0, maximum=MAX_DEPTH),
     )
+    if t.has("max_depth") and settings.integrator != "whitted":
+        raise t.error("max_depth", "only the whitted integrator traces secondary rays; set "
+                      "integrator = \"whitted\" (or leave max_depth out)")
     if math.isqrt(settings.spp) ** 2 != settings.spp:
         raise t.error("spp", f"must be a perfect square k² (1, 4, 9, 16, ...), got {settings.spp}")
     if settings.spp > MAX_SPP:
@@ -471,6 +478,24 @@ def _parse_normal_map(t: _Table) -> Bitmap:
     return out
 
 
+#: Integrators: the local model at the first hit, or Whitted's recursive ray tracing.
+INTEGRATORS = ("local", "whitted")
+#: The longest path of reflected / refracted rays phongref traces.
+MAX_DEPTH = 64
+#: The largest index of refraction (diamond is 2.42).
+MAX_IOR = 10.0
+
+
+def _coefficient(t: _Table, key: str) -> RGB:
+    """Whitted's kr or kt: a number or an RGB triple, each in [0, 1]."""
+    value = t.rgb(key, [0.0, 0.0, 0.0])
+    for i, c in enumerate(value):
+        if c > 1.0:
+            raise t.error(key, f"must be in [0, 1] (a share of the reflected or transmitted ray), got "
+                          f"{c:g}" + (f" in component {i}" if len(set(value)) > 1 else ""))
+    return value
+
+
 def _parse_material(name: str, t: _Table) -> Material:
     def colour(key: str, default):
         return _parse_texture(t, key, False) if isinstance(t.data.get(key), dict) else t.rgb(key, default)
@@ -491,10 +516,16 @@ def _parse_material(name: str, t: _Table) -> Material:
         Os=colour("Os", [1.0, 1.0, 1.0]),
         lobe=t.string("lobe", "phong", choices=LOBES),  # type: ignore[arg-type]
         bump=_parse_bump(t) if t.has("bump") else None,
+        kr=_coefficient(t, "kr"),
+        kt=_coefficient(t, "kt"),
+        ior=t.number("ior", 1.0, minimum=None, positive=True, maximum=MAX_IOR),
+        fresnel=t.boolean("fresnel", False),
         normal_map=_parse_normal_map(t) if t.has("normal_map") else None,
     )
     if mat.bump is not None and mat.normal_map is not None:
         raise t.error("normal_map", "a material takes a bump map or a normal map, not both")
+    if mat.ior < 1e-3:
+        raise t.error("ior", f"must be >= 0.001, got {mat.ior:g}")
     t.finish()
     if mat.n < MIN_LENGTH:  # float32 would round it to 0, and x^0 = 1 everywhere
         raise t.error("n", f"must be >= {MIN_LENGTH:g}, got {mat.n:g}")
@@ -664,6 +695,11 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
         raise top.error("objects", "a scene needs at least one object")
     for i, obj in enumerate(objects):
         mat = materials[obj.material]
+        if render.integrator == "whitted" and isinstance(obj, MeshObject) and obj.shading != "phong":
+            raise SceneError(source, f"objects[{i}].shading",
+                             f"the whitted integrator evaluates the model at every hit of every ray; "
+                             f"{obj.shading} shading evaluates it at fixed points of the mesh: use "
+                             f"shading = \"phong\" (or integrator = \"local\")")
         what = "bump-mapped" if mat.bump is not None else "normal-mapped"
         if mat.perturbed and isinstance(obj, MeshObject):
             if obj.shading != "phong":
@@ -686,6 +722,16 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
             raise SceneError(source, f"objects[{i}].material",
                              f"material {obj.material!r} has textures ({', '.join(textured)}), but the mesh "
                              f"{obj.source} has no uvs to look them up with")
+    if render.integrator == "local":
+        used = {o.material for o in objects}
+        for name in sorted(used):
+            m = materials[name]
+            keys = [k for k in ("kr", "kt") if any(getattr(m, k))] + (["fresnel"] if m.fresnel else [])
+            if keys:
+                warnings.warn(f"{source}: materials.{name}.{keys[0]}: the local integrator traces no "
+                              "reflected or refracted rays; set render.integrator = \"whitted\" to see "
+                              f"{'them' if len(keys) > 1 else 'it'}", SceneWarning, stacklevel=3)
+                break
     top.finish()
     return Scene(render=render, camera=camera, ambient=ambient, lights=lights,
                  depth_cue=depth_cue, materials=materials, objects=objects,

@@ -64,6 +64,11 @@ def define() -> type:
             self.Od = _param(props, "Od", 1.0, colour=True)
             self.Os = _param(props, "Os", 1.0, colour=True)
             self.lobe = props.get("lobe", "phong")
+            # Whitted's coefficients (read by the classic integrator in whitted mode).
+            self.kr = _param(props, "kr", 0.0, colour=True)
+            self.kt = _param(props, "kt", 0.0, colour=True)
+            self.ior = mi.Float(props.get("ior", 1.0))
+            self.fresnel = mi.Float(1.0 if props.get("fresnel", False) else 0.0)
             token = props.get("phongref_token", "")
             if token:
                 REGISTRY[token] = self
@@ -110,6 +115,10 @@ def define() -> type:
         def eval_attribute_1(self, name, si, active=True):
             if name == "ka":
                 return mi.Float(_eval1(self.ka, si, active))
+            if name == "ior":
+                return mi.Float(self.ior)
+            if name == "fresnel":
+                return mi.Float(self.fresnel)
             return mi.Float(0.0)
 
         def eval_attribute_3(self, name, si, active=True):
@@ -117,6 +126,10 @@ def define() -> type:
                 return mi.Color3f(_eval3(self.ki, si, active))
             if name == "Od":
                 return mi.Color3f(_eval3(self.Od, si, active))
+            if name == "kr":
+                return mi.Color3f(_eval3(self.kr, si, active))
+            if name == "kt":
+                return mi.Color3f(_eval3(self.kt, si, active))
             return mi.Color3f(0.0)
 
         def to_string(self):

@@ -74,6 +74,8 @@ def define() -> type:
                     emitter = key[len("fatt_"):]
                     c1, c2, c3 = (float(x) for x in props[key])
                     self.fatt[emitter] = (c1, c2, c3, bool(props.get(f"fatt_clamp_{emitter}", False)))
+            self.whitted = bool(props.get("whitted", False))
+            self.max_depth = int(props.get("max_depth", 5))
             self.label_lights = int(props.get("label_lights", -1))
             self.label_meshes = set(filter(None, str(props.get("label_meshes", "")).split(",")))
             self.baked = {mode: set(filter(None, str(props.get(f"{mode}_meshes", "")).split(",")))
@@ -150,22 +152,30 @@ def define() -> type:
             return [obj, prim] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
                                   for j in range(self.label_lights)]
 
+        def attribute(self, bsdf, name, si, valid, size):
+            """A classic_phong attribute at ``si`` (``size`` 1 or 3), through bump and normal maps.
+
+            bumpmap and normalmap do not answer attributes (0 in llvm, an error
+            in scalar): the classic BSDF nested in them does.
+            """
+            method = "eval_attribute_3" if size == 3 else "eval_attribute_1"
+            if not dr.is_jit_v(mi.Float):
+                if bsdf is None:
+                    return mi.Color3f(0.0) if size == 3 else mi.Float(0.0)
+                source = next((c for b, c in self._bumps if bsdf.id() == b.id()), bsdf)
+                return getattr(source, method)(name, si, valid)
+            value = getattr(bsdf, method)(name, si, valid)
+            for bump, classic in self._bumps:
+                own = valid & (bsdf == mi.BSDFPtr(bump))
+                value = dr.select(own, getattr(classic, method)(name, si, own), value)
+            return value
+
         def _radiance(self, scene, si, bsdf, valid):
             """The local model at ``si`` (emission, ambient, lights, depth cueing) and the light labels."""
             ctx = mi.BSDFContext()
-            # bumpmap and normalmap do not answer attributes (0 in llvm, an error in scalar): the
-            # nested BSDF does.
-            source = bsdf
-            if not dr.is_jit_v(mi.Float):
-                source = next((c for b, c in self._bumps if bsdf is not None and bsdf.id() == b.id()), bsdf)
-            ki = source.eval_attribute_3("ki", si, valid)
-            ka = source.eval_attribute_1("ka", si, valid)
-            Od = source.eval_attribute_3("Od", si, valid)
-            for bump, classic in self._bumps if dr.is_jit_v(mi.Float) else ():
-                own = valid & (bsdf == mi.BSDFPtr(bump))
-                ki = dr.select(own, classic.eval_attribute_3("ki", si, own), ki)
-                ka = dr.select(own, classic.eval_attribute_1("ka", si, own), ka)
-                Od = dr.select(own, classic.eval_attribute_3("Od", si, own), Od)
+            ki = self.attribute(bsdf, "ki", si, valid, 3)
+            ka = self.attribute(bsdf, "ka", si, valid, 1)
+            Od = self.attribute(bsdf, "Od", si, valid, 3)
             L = ki + self.Ia * ka * Od
             seen = {}
             for emitter in self._lights(scene):
@@ -195,6 +205,10 @@ def define() -> type:
             return own, si.emitter(scene).eval(front, own)
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
+            if self.whitted:
+                from phongref.mitsuba.integrators.whitted import sample_whitted
+
+                return sample_whitted(self, scene, ray, active)
             si = scene.ray_intersect(ray, active)
             valid = si.is_valid()
             if not dr.is_jit_v(mi.Float) and not valid:

@@ -1,0 +1,191 @@
+"""Whitted's recursive ray tracing (1980), as a wavefront: all rays of one depth traced together.
+
+``I = ki + ka·Ia·Od + Σ_j S_j·fatt·Ip·[kd·Od·(N·L) + ks·Os·(R·V)^n] + kr·I_r + kt·I_t``:
+the local model of :mod:`phongref.native.shading` at each hit (shadow rays
+blocked by every object, transparent or not — Whitted's choice), plus the
+intensities of the reflected and refracted rays, weighted by ``kr`` and
+``kt`` (or, with ``fresnel``, by the exact unpolarised Fresnel ``F`` and
+``1 − F``). Instead of recursing, each depth's live rays are traced as one
+buffer, shaded, and their children (reflected, refracted) form the next
+depth's buffer; contributions are summed into their camera sample.
+
+- Snell's law with the side that was hit: a ray that hits the front of a
+  surface (``d·ng ≤ 0``) enters it (``η = 1/ior``), one that hits its back
+  leaves it (``η = ior``). Reflection and refraction use the shading normal
+  turned to face the ray (:attr:`Hits.n`). Past the critical angle (total
+  internal reflection) the transmitted share goes to the reflected ray.
+- A new ray leaves from the hit point offset along ±ng by
+  ``(1 + max|p|)·RayEpsilon`` to the side it travels (Mitsuba's
+  ``spawn_ray``, :func:`~phongref.native.lights.shadow_origins`).
+- Depth: camera rays have depth 0, a hit's children depth + 1. A ray of
+  depth greater than ``max_depth`` is not traced: it returns the
+  background, weighted as it would have been.
+- Labels: the ray-tree path. Each traced node contributes a hash of its
+  place in the tree (root 1, reflected child 2c, refracted 2c + 1), the
+  object and triangle it hit and the lights it sees; a sample's label is
+  their sum mod 2²⁴ (independent of the order nodes are met; exact in
+  float32). The Mitsuba integrator forms the same sum.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from phongref import models
+from phongref.native.hits import Hits
+from phongref.native.lights import shadow_origins
+from phongref.native.materials import ShadingTables
+from phongref.native.shading import shade
+from phongref.native.shapes import Geometry
+from phongref.scene import MeshObject, Scene
+
+__all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights"]
+
+f32 = np.float32
+#: Labels are sums mod 2²⁴: exact in float32 (Mitsuba's AOVs).
+LABEL_MODULUS = 1 << 24
+
+
+@dataclass
+class WhittedStats:
+    """What one wavefront render did, per depth: live rays, and the time spent tracing them."""
+
+    rays: list[int] = field(default_factory=list)
+    hits: list[int] = field(default_factory=list)
+    trace_seconds: list[float] = field(default_factory=list)
+
+
+def node_hash(path: np.ndarray, obj: np.ndarray, prim: np.ndarray, lights: np.ndarray) -> np.ndarray:
+    """A ray-tree node's label term: mixes its place, object, triangle and lights seen (uint32 arithmetic).
+
+    ``path`` (root 1, reflected child 2c, refracted 2c + 1), ``obj`` (-1 for a
+    miss), ``prim`` (-1 unless a mesh), ``lights`` (bit j set where light j is
+    seen); all ``(N,)``. The Mitsuba integrator computes the same function in
+    drjit's UInt32.
+    """
+    u = np.uint32
+    with np.errstate(over="ignore"):
+        h = path.astype(u) * u(0x9E3779B1)
+        h ^= (obj.astype(np.int64) + 1).astype(u) * u(0x85EBCA77)
+        h ^= (prim.astype(np.int64) + 1).astype(u) * u(0xC2B2AE3D)
+        h ^= lights.astype(u) * u(0x27D4EB2F)
+        h ^= h >> u(15)
+    return h % u(LABEL_MODULUS)
+
+
+def reflection_weights(hits: Hits, d: np.ndarray, tables: ShadingTables, ior: np.ndarray, kr: np.ndarray,
+                       kt: np.ndarray, fresnel: np.ndarray):
+    """The children of each hit: reflected and refracted directions and their weights.
+
+    Returns ``R, wr, T, wt`` (``wr``, ``wt`` ``(N, 3)`` float32: the
+    coefficient each child carries; ``wt`` is 0 where ``T`` does not exist,
+    its share moved to ``wr`` at total internal reflection).
+    """
+    m = hits.material
+    N = hits.n.astype(np.float64)
+    d64 = d.astype(np.float64)
+    entering = hits.front
+    eta = np.where(entering, 1.0 / ior[m], ior[m])
+    R = models.reflect(d64, N)
+    T, tir = models.refract(d64, N, eta)
+    cos_i = np.clip(-np.sum(d64 * N, axis=1), 0.0, 1.0)
+    F = models.fresnel_dielectric(cos_i, eta)[:, None]
+    use_f = fresnel[m][:, None]
+    wr = np.where(use_f, F, kr[m])
+    wt = np.where(use_f, 1.0 - F, kt[m])
+    wr = np.where(tir[:, None], wr + wt, wr)
+    wt = np.where(tir[:, None], 0.0, wt)
+    unit = np.linalg.norm
+    R = R / unit(R, axis=1, keepdims=True)
+    T = np.where(tir[:, None], 0.0, T / np.maximum(unit(T, axis=1, keepdims=True), 1e-300))
+    return R.astype(f32), wr.astype(f32), T.astype(f32), wt.astype(f32)
+
+
+def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origin: np.ndarray,
+                  d: np.ndarray, labels: bool = False, stats: WhittedStats | None = None):
+    """Whitted radiance of the camera rays ``origin + t·d``, ``(N, 3)`` float32, and their labels.
+
+    ``origin`` ``(3,)`` or ``(N, 3)``, ``d`` unit ``(N, 3)``. With ``labels``,
+    also ``(tree, first_obj, first_seen)``: the ray-tree sum ``(N,)`` int32
+    (module doc), the object the camera ray hit (-1: none) and the lights its
+    hit sees ``(N, L)`` bool; else None.
+    """
+    import time
+
+    count = d.shape[0]
+    mats = list(scene.materials.values())
+    kr = np.array([m.kr for m in mats], np.float64)
+    kt = np.array([m.kt for m in mats], np.float64)
+    ior = np.array([m.ior for m in mats], np.float64)
+    fresnel = np.array([m.fresnel for m in mats], bool)
+    background = np.asarray(scene.render.background, f32)
+    mesh = np.array([isinstance(o, MeshObject) for o in scene.objects] + [False])
+    L = np.zeros((count, 3), np.float64)
+    tree = np.zeros(count, np.uint32) if labels else None
+    o = np.broadcast_to(np.asarray(origin, f32), d.shape).copy() if np.ndim(origin) == 1 else origin
+    sample = np.arange(count)
+    w = np.ones((count, 3), f32)
+    path = np.ones(count, np.uint32)
+    lights = len(scene.lights)
+    first_obj = np.full(count, -1, np.int32)
+    first_seen = np.zeros((count, lights), bool)
+    for depth in range(scene.render.max_depth + 1):
+        if not sample.size:
+            break
+        t0 = time.perf_counter()
+        idx, hits = geometry.trace(o, d, want_uv=tables.needs_uv)
+        if stats is not None:
+            stats.rays.append(int(sample.size))
+            stats.hits.append(int(idx.size))
+            stats.trace_seconds.append(time.perf_counter() - t0)
+        missed = np.ones(sample.size, bool)
+        missed[idx] = False
+        np.add.at(L, sample[missed], w[missed] * background)
+        seen = np.zeros((idx.size, lights), bool) if labels else None
+        if idx.size:
+            local = shade(hits, scene, tables, geometry, seen)
+            np.add.at(L, sample[idx], w[idx] * local)
+        if labels:
+            obj = np.full(sample.size, -1, np.int32)
+            prim = np.full(sample.size, -1, np.int32)
+            bits = np.zeros(sample.size, np.uint32)
+            obj[idx] = hits.obj
+            prim[idx] = np.where(mesh[hits.obj], hits.prim, -1)
+            if lights:
+                bits[idx] = (seen.astype(np.uint32) << np.arange(lights, dtype=np.uint32)).sum(axis=1)
+            np.add.at(tree, sample, node_hash(path, obj, prim, bits))
+            if depth == 0:
+                first_obj[:] = obj
+                first_seen[idx] = seen
+        if not idx.size:
+            break
+        # The children of the hits that reflect or transmit.
+        R, wr, T, wt = reflection_weights(hits, d[idx], tables, ior, kr, kt, fresnel)
+        w_hit = w[idx]
+        wr, wt = w_hit * wr, w_hit * wt
+        live_r = wr.any(axis=1)
+        live_t = wt.any(axis=1)
+        children_o, children_d, children_w, children_s, children_p = [], [], [], [], []
+        for live, direction, weight, branch in ((live_r, R, wr, 0), (live_t, T, wt, 1)):
+            rows = np.flatnonzero(live)
+            if not rows.size:
+                continue
+            children_o.append(shadow_origins(hits.p[rows], hits.ng[rows], direction[rows]))
+            children_d.append(direction[rows])
+            children_w.append(weight[rows])
+            children_s.append(sample[idx[rows]])
+            children_p.append(path[idx[rows]] * np.uint32(2) + np.uint32(branch))
+        if not children_d:
+            break
+        o, d = np.concatenate(children_o), np.concatenate(children_d)
+        w, sample, path = np.concatenate(children_w), np.concatenate(children_s), np.concatenate(children_p)
+        if depth + 1 > scene.render.max_depth:  # too deep: they return the background
+            np.add.at(L, sample, w * background)
+            break
+    out = L.astype(f32)
+    if not labels:
+        return out, None
+    return out, ((tree % np.uint32(LABEL_MODULUS)).astype(np.int32), first_obj, first_seen)
+

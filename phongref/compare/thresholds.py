@@ -11,7 +11,10 @@ import math
 from dataclasses import dataclass
 from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
 
+import numpy as np
+
 from phongref.compare.metrics import Metrics
+from phongref.scene import is_texture
 
 __all__ = ["Threshold", "Check", "Judged", "DEFAULTS", "OVERRIDES", "SCENE_OVERRIDES", "scene_traits",
            "IDIFF_FAIL", "thresholds_for",
@@ -157,6 +160,10 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
                                         "maximum next to the +z pole)"),
                       "fail_percent": (1.0, "a bump-mapped sphere: the pixels around its poles differ by "
                                             "more than 1e-5 (measured 0.11 % of them at 128x96, 1 spp)")},
+    "whitted": {"max_rel": (2e-5, "Whitted ray tracing: each reflected or refracted ray's origin and "
+                                  "direction are rounded to float32 again at every bounce, the renderers' "
+                                  "roundings diverging along the path (measured 1.04e-5 of the maximum "
+                                  "through whitted_1980's hollow glass shell)")},
     "textured_mesh": {"max_rel": (1e-4, "a textured mesh: Mitsuba interpolates its uvs with float32 "
                                         "barycentrics, and the texture's gradient amplifies their error "
                                         "(measured 1.5e-5 of the maximum on the wood teapot)")},
@@ -174,6 +181,18 @@ BITMAP_RATE_MAX_REL = 3e-7
 #: f texels per unit: measured with a hostile user's scenes, noise at f = 64 differed by 1.7e-4 to
 #: 2.4e-4 of the max and a sine at 256 by up to 2.3e-3 (float32 phase times the height's slope).
 PROCEDURAL_TEXELS_PER_CYCLE = 32
+
+
+#: Per unit of the specular exponent n, how much of max_rel (R·V)^n may turn float32 rounding into:
+#: measured 3.4e-4 of the maximum at n = 1425 (tinyraytracer's mirror, ks = 16); at most n = 33 stays
+#: within the default.
+EXPONENT_MAX_REL = 3e-7
+
+
+def specular_exponent(scene) -> float:
+    """The largest Phong exponent n of the scene's materials that have a specular term."""
+    return max((m.n for m in scene.materials.values()
+                if not (isinstance(m.ks, int | float) and m.ks == 0)), default=0.0)
 
 
 def bitmap_rate(scene) -> float:
@@ -207,6 +226,8 @@ def scene_traits(scene) -> set[str]:
         traits.add("bumped")
     if any(o.type == "sphere" and scene.materials[o.material].bump is not None for o in scene.objects):
         traits.add("bumped_sphere")
+    if scene.render.integrator == "whitted":
+        traits.add("whitted")
     return traits
 
 
@@ -253,6 +274,18 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
         for metric, (value, reason) in SCENE_OVERRIDES[trait].items():
             if metric not in overrides or value > overrides[metric][0]:  # the loosest applies
                 overrides[metric] = (value, reason)
+    exponent = specular_exponent(scene) if scene is not None else 0.0
+    allowed_n = EXPONENT_MAX_REL * exponent
+    if allowed_n > overrides.get("max_rel", (DEFAULTS["max_rel"].value, ""))[0]:
+        why = (f"a specular exponent n = {exponent:g}: (R·V)^n multiplies the float32 rounding of R·V by "
+               f"n ({EXPONENT_MAX_REL:g} per unit of n)")
+        overrides["max_rel"] = (allowed_n, why)
+        # In absolute terms, of the brightest highlight the scene can make (ks·Ip).
+        peak = max([float(np.max(m.ks)) for m in scene.materials.values() if not is_texture(m.ks)] + [1.0])
+        peak *= max([max(light.intensity) for light in scene.lights] + [1.0])
+        if allowed_n * peak > overrides.get("max_abs", (DEFAULTS["max_abs"].value, ""))[0]:
+            overrides["max_abs"] = (allowed_n * peak, why + f", of the brightest highlight ks·Ip = {peak:g}")
+        overrides.setdefault("fail_percent", (1.0, why + ": the highlights' pixels pass idiff's 1e-5"))
     rate = bitmap_rate(scene) if scene is not None else 0.0
     # On a mesh the uv comes from Mitsuba's (Embree's) float32 barycentrics: about 3× less exact.
     per_texel = BITMAP_RATE_MAX_REL * (3 if "textured_mesh" in scene_traits(scene) else 1) if rate else 0.0

@@ -227,6 +227,13 @@ def _texture(tex) -> dict[str, Any]:
             "to_uv": UvScale(tex.scale)}
 
 
+def _cell_grid(tex) -> str:
+    """``W:H`` of a labelled map's cells per unit of (scaled) uv."""
+    if isinstance(tex, Checkerboard):
+        return "2:2"
+    return f"{tex.data.shape[1]}:{tex.data.shape[0]}"
+
+
 def _height(height) -> dict[str, Any]:
     """A bump's height: a raw bitmap, or phongref's procedural height texture (its analytic gradient)."""
     if isinstance(height, Bitmap):
@@ -309,9 +316,11 @@ def translate(scene: Scene) -> dict[str, Any]:
     if cells:
         # Per object whose normal jumps at texel-cell edges: the map's size, tiling, whether its
         # cells are nearest texels and whether the object is a mesh. The integrator labels the cell.
+        # A checkerboard's cells are half periods: a 2×2 "bitmap", nearest.
         tree["integrator"]["bump_cells"] = ",".join(
-            f"object_{i}={tex.data.shape[1]}:{tex.data.shape[0]}:{tex.scale[0]!r}:{tex.scale[1]!r}:"
-            f"{int(tex.filter == 'nearest')}:{int(mesh)}" for i, (tex, mesh) in cells.items())
+            f"object_{i}={_cell_grid(tex)}:{tex.scale[0]!r}:{tex.scale[1]!r}:"
+            f"{int(isinstance(tex, Checkerboard) or tex.filter == 'nearest')}:{int(mesh)}"
+            for i, (tex, mesh) in cells.items())
     for i, light in enumerate(scene.lights):
         if isinstance(light, PointLight):
             tree[light_id(i)] = {"type": "point", "position": Point(_t(light.position)),

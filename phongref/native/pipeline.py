@@ -77,19 +77,26 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
     lab = np.zeros((count, LABEL_LIGHTS + len(scene.lights)), dtype=np.int32)
     lab[:, :LABEL_LIGHTS] = NO_OBJECT
     lab[idx, 0] = hits.obj
-    lab[idx, 1] = hits.prim
+    lab[idx, 1] = prim_labels(scene, hits)
+    lab[idx, LABEL_LIGHTS:] = seen
+    return radiance, lab
+
+
+def prim_labels(scene: Scene, hits) -> np.ndarray:
+    """The labels' second column for each hit: the triangle (meshes, else -1), or the texel cell
+    where the map of :func:`~phongref.scene.textures.label_cells` jumps (with the triangle, on a mesh)."""
+    prim = np.array(hits.prim, dtype=np.int32)
     cells = label_cells(scene)
     if cells:
         from phongref.native.textures import texel_cell
 
-        # A bump map's normal jumps between the bilinear cells of its height map, a nearest normal
-        # map's between its texels: the cell is a label there (in the triangle's column: like
-        # triangle edges, cell edges are everywhere).
+        # A bump map's normal jumps between the bilinear cells of its height map, a nearest map's
+        # between its texels, a checkerboard's colour between its cells: the cell is a label there
+        # (in the triangle's column: like triangle edges, cell edges are everywhere).
         for i, (tex, mesh) in cells.items():
             rows = np.flatnonzero(hits.obj == i)
-            lab[idx[rows], 1] = texel_cell(tex, hits.uv[rows], hits.prim[rows] if mesh else None)
-    lab[idx, LABEL_LIGHTS:] = seen
-    return radiance, lab
+            prim[rows] = texel_cell(tex, hits.uv[rows], hits.prim[rows] if mesh else None)
+    return prim
 
 
 def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],

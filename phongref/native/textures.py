@@ -101,7 +101,7 @@ def height_gradient(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
     return np.stack([du, dv], axis=1)
 
 
-def texel_cell(tex: Bitmap, uv: np.ndarray, prim: np.ndarray | None = None) -> np.ndarray:
+def texel_cell(tex: Bitmap | Checkerboard, uv: np.ndarray, prim: np.ndarray | None = None) -> np.ndarray:
     """The texel cell of each uv, as one number (a label: a normal jumps between cells), ``(N,)``.
 
     The bilinear cell ``x = floor(u'·W − ½)``, ``y = floor(v'·H − ½)`` (where
@@ -112,7 +112,9 @@ def texel_cell(tex: Bitmap, uv: np.ndarray, prim: np.ndarray | None = None) -> n
     ``x mod 1024 + 1024·(y mod 1024) + 2²⁰·(prim mod 16)``. Exact in float32.
     """
     u, v = _scaled_uv(tex, uv)
-    if tex.filter == "nearest":
+    if isinstance(tex, Checkerboard):  # its cells: half a period each way (the parity flips at ½)
+        x, y = np.floor(u * f32(2)).astype(np.int64), np.floor(v * f32(2)).astype(np.int64)
+    elif tex.filter == "nearest":
         h, w = tex.data.shape[:2]
         x, y = np.floor(u * f32(w)).astype(np.int64), np.floor(v * f32(h)).astype(np.int64)
     else:

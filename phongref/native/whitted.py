@@ -39,7 +39,7 @@ from phongref.native.lights import shadow_origins
 from phongref.native.materials import ShadingTables
 from phongref.native.shading import shade
 from phongref.native.shapes import Geometry
-from phongref.scene import MeshObject, Scene
+from phongref.scene import Scene
 
 __all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights"]
 
@@ -61,7 +61,8 @@ def node_hash(path: np.ndarray, obj: np.ndarray, prim: np.ndarray, lights: np.nd
     """A ray-tree node's label term: mixes its place, object, triangle and lights seen (uint32 arithmetic).
 
     ``path`` (root 1, reflected child 2c, refracted 2c + 1), ``obj`` (-1 for a
-    miss), ``prim`` (-1 unless a mesh), ``lights`` (bit j set where light j is
+    miss), ``prim`` (the hit's label column: a mesh's triangle, a texture's
+    cell, else -1), ``lights`` (bit j set where light j is
     seen); all ``(N,)``. The Mitsuba integrator computes the same function in
     drjit's UInt32.
     """
@@ -121,7 +122,8 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     ior = np.array([m.ior for m in mats], np.float64)
     fresnel = np.array([m.fresnel for m in mats], bool)
     background = np.asarray(scene.render.background, f32)
-    mesh = np.array([isinstance(o, MeshObject) for o in scene.objects] + [False])
+    from phongref.native.pipeline import prim_labels
+
     L = np.zeros((count, 3), np.float64)
     tree = np.zeros(count, np.uint32) if labels else None
     o = np.broadcast_to(np.asarray(origin, f32), d.shape).copy() if np.ndim(origin) == 1 else origin
@@ -152,7 +154,7 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
             prim = np.full(sample.size, -1, np.int32)
             bits = np.zeros(sample.size, np.uint32)
             obj[idx] = hits.obj
-            prim[idx] = np.where(mesh[hits.obj], hits.prim, -1)
+            prim[idx] = prim_labels(scene, hits)
             if lights:
                 bits[idx] = (seen.astype(np.uint32) << np.arange(lights, dtype=np.uint32)).sum(axis=1)
             np.add.at(tree, sample, node_hash(path, obj, prim, bits))

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from phongref.errors import PhongrefError
-from phongref.scene.model import Bitmap, MeshObject, Scene
+from phongref.scene.model import Bitmap, Checkerboard, MeshObject, Scene
 
 __all__ = ["MAX_TEXELS", "load_texture", "srgb_to_linear", "label_cells", "colour_planes"]
 
@@ -123,12 +123,14 @@ def _read_png(path: Path, raw: bool = False) -> np.ndarray:
     return np.repeat(linear, 3, axis=-1) if colour_planes == 1 else linear
 
 
-def label_cells(scene: Scene) -> dict[int, tuple[Bitmap, bool]]:
-    """The objects whose normal jumps at texel-cell edges: object index → (the map, whether a mesh).
+def label_cells(scene: Scene) -> dict[int, tuple[Bitmap | Checkerboard, bool]]:
+    """The objects whose shading jumps at texel-cell edges: object index → (the map, whether a mesh).
 
-    A bitmap bump map (its bilinear slope jumps between cells) and a
-    nearest-filtered normal map (its texels jump); a bilinear normal map is
-    continuous, a procedural height smooth.
+    A bitmap bump map (its bilinear slope jumps between cells), a
+    nearest-filtered normal map or texture (its texels jump) and a
+    checkerboard (its colour jumps at cell edges); a bilinear map is
+    continuous, a procedural height smooth. The first such map of an
+    object's material labels it.
     """
     out = {}
     for i, obj in enumerate(scene.objects):
@@ -138,6 +140,9 @@ def label_cells(scene: Scene) -> dict[int, tuple[Bitmap, bool]]:
             tex = mat.bump.height
         elif mat.normal_map is not None and mat.normal_map.filter == "nearest":
             tex = mat.normal_map
+        else:
+            tex = next((t for t in mat.textures.values()
+                        if isinstance(t, Checkerboard) or t.filter == "nearest"), None)
         if tex is not None:
             out[i] = (tex, isinstance(obj, MeshObject))
     return out

@@ -22,6 +22,8 @@ _ORDER = (
     "problem_orientation", "problem_t_junction", "problem_vertex_normals",
     "texture_checkerboard", "texture_teapot", "bump_plane_sphere", "bump_sine", "bump_noise",
     "normal_map_plane_sphere", "bake_high", "bake_low_mapped", "bake_low",
+    "whitted_1980", "whitted_scratchapixel", "whitted_tinyraytracer", "whitted_refraction", "whitted_tir",
+    "whitted_mirrors",
 )
 
 

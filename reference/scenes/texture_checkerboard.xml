@@ -8,6 +8,7 @@
         <point name="eye" x="0.0123" y="2.0" z="6.0" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
+        <string name="bump_cells" value="object_0=2:2:8.0:8.0:1:0,object_1=2:2:8.0:4.0:1:0" />
     </integrator>
     <sensor type="perspective">
         <float name="fov" value="40.0" />

@@ -126,6 +126,12 @@ def define() -> type:
             """The sample's labels as AOVs: object index, triangle index, then one 0/1 per light."""
             if self.label_lights < 0:
                 return []
+            obj, prim = self.object_labels(scene, si, valid)
+            return [obj, prim] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
+                                  for j in range(self.label_lights)]
+
+        def object_labels(self, scene, si, valid):
+            """Each hit's object index (-1: none) and prim label (a mesh's triangle, a map's cell)."""
             obj = mi.Float(-1.0)
             prim = mi.Float(-1.0)
             for shape in scene.shapes():
@@ -149,8 +155,7 @@ def define() -> type:
                     else:
                         cell = (x - 4096 * dr.floor(x / 4096)) + 4096 * (y - 4096 * dr.floor(y / 4096))
                     prim = dr.select(hit, cell, prim)
-            return [obj, prim] + [mi.Float(dr.select(seen.get(j, False), 1.0, 0.0))
-                                  for j in range(self.label_lights)]
+            return obj, prim
 
         def attribute(self, bsdf, name, si, valid, size):
             """A classic_phong attribute at ``si`` (``size`` 1 or 3), through bump and normal maps.

@@ -38,22 +38,6 @@ def _node_hash(dr, mi, path, obj, prim, bits):
     return h % U(_LABEL_MODULUS)
 
 
-def _ids(integrator, scene, si, valid, dr, mi):
-    """Object index (-1: none) and triangle (meshes only, else -1) of each hit, as Float."""
-    obj, prim = mi.Float(-1.0), mi.Float(-1.0)
-    jit = dr.is_jit_v(mi.Float)
-    for shape in scene.shapes():
-        index = float(shape.id().rsplit("_", 1)[1])
-        if jit:
-            hit = valid & (si.shape == mi.ShapePtr(shape))
-        else:
-            hit = bool(valid) and si.shape is not None and si.shape.id() == shape.id()
-        obj = dr.select(hit, index, obj)
-        if shape.id() in integrator.label_meshes:
-            prim = dr.select(hit, mi.Float(si.prim_index), prim)
-    return obj, prim
-
-
 def _children(integrator, si, bsdf, d, valid, dr, mi):
     """Reflected and refracted directions and weights at each hit (weights 0 where there is no child)."""
     kr = integrator.attribute(bsdf, "kr", si, valid, 3)
@@ -118,7 +102,7 @@ def sample_whitted(integrator, scene, ray, active):
         local, seen = integrator._radiance(scene, si, bsdf, valid)
         dr.scatter_reduce(dr.ReduceOp.Add, L, dr.select(valid, local, background) * w, sample)
         if labels:
-            obj, prim = _ids(integrator, scene, si, valid, dr, mi)
+            obj, prim = integrator.object_labels(scene, si, valid)
             bits = mi.UInt32(0)
             for j, s in seen.items():
                 bits |= dr.select(s, mi.UInt32(1 << j), mi.UInt32(0))
@@ -152,6 +136,7 @@ def sample_whitted(integrator, scene, ray, active):
             dr.scatter_reduce(dr.ReduceOp.Add, L, background * w, sample)
             break
         dr.eval(L, tree, rays, w, sample, path)
+    dr.eval(L, tree)  # scattered into: evaluate before anything reads them
     aovs = []
     if labels:
         aovs = [first_obj, mi.Float(tree % _LABEL_MODULUS)] + [
@@ -182,7 +167,7 @@ def _sample_scalar(integrator, scene, ray, active, dr, mi):
             local, seen = integrator._radiance(scene, si, bsdf, valid)
             L += local * w
         if labels:
-            obj, prim = _ids(integrator, scene, si, valid, dr, mi) if valid else (-1.0, -1.0)
+            obj, prim = integrator.object_labels(scene, si, valid) if valid else (-1.0, -1.0)
             bits = sum(1 << j for j, s in seen.items() if bool(s))
             tree += int(_node_hash(dr, mi, path, obj, prim, bits))
             if depth == 0:

@@ -1,0 +1,117 @@
+<?xml version="1.0" encoding="utf-8"?>
+<scene version="3.0.0">
+    <!-- phongref setup 'whitted_scratchapixel': Scratchapixel's Whitted scene re-created from its parameters: a diffuse-and-glossy sphere, a glass sphere (ior 1.5, exact unpolarised Fresnel: F·reflected + (1 − F)·refracted) and a checkerboard quad (scale 5), two point lights without falloff, background (0.235, 0.675, 0.843), depth 5. Its 90° field of view is vertical: 106.26° horizontal at 4:3. -->
+    <integrator type="classic">
+        <rgb name="Ia" value="0.0, 0.0, 0.0" />
+        <rgb name="background" value="0.235294, 0.67451, 0.843137" />
+        <boolean name="shadows" value="true" />
+        <point name="eye" x="0.0123" y="0.0071" z="0.0" />
+        <boolean name="whitted" value="true" />
+        <integer name="max_depth" value="5" />
+        <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
+        <boolean name="fatt_clamp_light_0" value="false" />
+        <vector name="fatt_light_1" x="1.0" y="0.0" z="0.0" />
+        <boolean name="fatt_clamp_light_1" value="false" />
+        <string name="bump_cells" value="object_2=2:2:5.0:5.0:1:0" />
+    </integrator>
+    <sensor type="perspective">
+        <float name="fov" value="106.26020470831196" />
+        <string name="fov_axis" value="x" />
+        <float name="near_clip" value="1e-05" />
+        <float name="far_clip" value="100000000.0" />
+        <transform name="to_world">
+            <lookat origin="0.0123, 0.0071, 0.0" target="0.0123, 0.0071, -1.0" up="0.0, 1.0, 0.0" />
+        </transform>
+        <film type="hdrfilm">
+            <integer name="width" value="128" />
+            <integer name="height" value="96" />
+            <string name="pixel_format" value="rgb" />
+            <string name="component_format" value="float32" />
+            <rfilter type="box" />
+        </film>
+        <sampler type="stratified">
+            <integer name="sample_count" value="4" />
+            <boolean name="jitter" value="false" />
+        </sampler>
+    </sensor>
+    <bsdf type="classic_phong" id="mat_diffuse_glossy">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.0" />
+        <float name="kd" value="0.8" />
+        <float name="ks" value="0.2" />
+        <float name="n" value="25.0" />
+        <rgb name="Od" value="0.6, 0.7, 0.8" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+        <rgb name="kr" value="0.0, 0.0, 0.0" />
+        <rgb name="kt" value="0.0, 0.0, 0.0" />
+        <float name="ior" value="1.0" />
+        <boolean name="fresnel" value="false" />
+    </bsdf>
+    <bsdf type="classic_phong" id="mat_glass">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.0" />
+        <float name="kd" value="0.0" />
+        <float name="ks" value="0.0" />
+        <float name="n" value="1.0" />
+        <rgb name="Od" value="1.0, 1.0, 1.0" />
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+        <rgb name="kr" value="0.0, 0.0, 0.0" />
+        <rgb name="kt" value="0.0, 0.0, 0.0" />
+        <float name="ior" value="1.5" />
+        <boolean name="fresnel" value="true" />
+    </bsdf>
+    <bsdf type="classic_phong" id="mat_checker">
+        <rgb name="ki" value="0.0, 0.0, 0.0" />
+        <float name="ka" value="0.0" />
+        <float name="kd" value="0.8" />
+        <float name="ks" value="0.2" />
+        <float name="n" value="25.0" />
+        <texture type="checkerboard" name="Od">
+            <texture type="srgb" name="color0">
+                <rgb name="color" value="0.815, 0.235, 0.031" />
+                <boolean name="unbounded" value="true" />
+            </texture>
+            <texture type="srgb" name="color1">
+                <rgb name="color" value="0.937, 0.937, 0.231" />
+                <boolean name="unbounded" value="true" />
+            </texture>
+            <transform name="to_uv">
+                <scale x="5.0" y="5.0" />
+            </transform>
+        </texture>
+        <rgb name="Os" value="1.0, 1.0, 1.0" />
+        <string name="lobe" value="phong" />
+        <rgb name="kr" value="0.0, 0.0, 0.0" />
+        <rgb name="kt" value="0.0, 0.0, 0.0" />
+        <float name="ior" value="1.0" />
+        <boolean name="fresnel" value="false" />
+    </bsdf>
+    <emitter type="point" id="light_0">
+        <point name="position" x="-20.0" y="70.0" z="20.0" />
+        <rgb name="intensity" value="0.5, 0.5, 0.5" />
+    </emitter>
+    <emitter type="point" id="light_1">
+        <point name="position" x="30.0" y="50.0" z="-12.0" />
+        <rgb name="intensity" value="1.0, 1.0, 1.0" />
+    </emitter>
+    <shape type="sphere" id="object_0">
+        <point name="center" x="-1.0" y="0.0" z="-12.0" />
+        <float name="radius" value="2.0" />
+        <ref id="mat_diffuse_glossy" name="bsdf" />
+    </shape>
+    <shape type="sphere" id="object_1">
+        <point name="center" x="0.5" y="-0.5" z="-8.0" />
+        <float name="radius" value="1.5" />
+        <ref id="mat_glass" name="bsdf" />
+    </shape>
+    <shape type="rectangle" id="object_2">
+        <transform name="to_world">
+            <scale x="5.0" y="5.0" z="5.0" />
+            <rotate x="1.0" y="0.0" z="0.0" angle="-90.0" />
+            <translate x="0.0" y="-3.0" z="-11.0" />
+        </transform>
+        <ref id="mat_checker" name="bsdf" />
+    </shape>
+</scene>

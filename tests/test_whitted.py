@@ -1,0 +1,191 @@
+"""Whitted ray tracing (1980): the optics against closed forms, and native against Mitsuba."""
+
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from phongref import SceneError, models, parse_scene, setups
+from phongref.compare import compare_samples
+from phongref.errors import SceneWarning
+from phongref.mitsuba.render import render_mitsuba_samples
+from phongref.native import render, render_samples
+
+WHITTED = [n for n in setups.names() if n.startswith("whitted_")]
+
+
+def test_snell_and_the_critical_angle():
+    eta = 1 / 1.5
+    for deg in (0.0, 10.0, 30.0, 60.0, 89.0):
+        th = math.radians(deg)
+        d = np.array([math.sin(th), -math.cos(th), 0.0])
+        T, tir = models.refract(d, [0.0, 1.0, 0.0], eta)
+        assert not tir
+        assert math.hypot(*T) == pytest.approx(1.0, abs=1e-12)
+        assert T[0] == pytest.approx(eta * math.sin(th), abs=1e-12)  # sin θt = η sin θi
+        assert T[1] < 0
+    critical = math.asin(1 / 1.5)  # leaving the glass
+    for deg, expected in ((math.degrees(critical) - 0.01, False), (math.degrees(critical) + 0.01, True)):
+        th = math.radians(deg)
+        _, tir = models.refract([math.sin(th), -math.cos(th), 0.0], [0.0, 1.0, 0.0], 1.5)
+        assert bool(tir) is expected
+
+
+def test_fresnel_closed_forms():
+    for n in (1.33, 1.5, 2.42):
+        assert models.fresnel_dielectric(1.0, 1 / n) == pytest.approx(((n - 1) / (n + 1)) ** 2, rel=1e-12)
+        assert models.fresnel_dielectric(1.0, n) == pytest.approx(((n - 1) / (n + 1)) ** 2, rel=1e-12)
+    past = math.cos(math.asin(1 / 1.5) + 0.01)
+    assert models.fresnel_dielectric(past, 1.5) == 1.0
+    # 45° into glass, by Fresnel's equations written out with the angles themselves.
+    ti = math.radians(45)
+    tt = math.asin(math.sin(ti) / 1.5)
+    rs = math.sin(ti - tt) / math.sin(ti + tt)
+    rp = math.tan(ti - tt) / math.tan(ti + tt)
+    assert models.fresnel_dielectric(math.cos(ti), 1 / 1.5) == pytest.approx((rs * rs + rp * rp) / 2, rel=1e-12)
+
+
+def test_reflection_is_the_mirror_direction():
+    R = models.reflect([0.6, -0.8, 0.0], [0.0, 1.0, 0.0])
+    np.testing.assert_allclose(R, [0.6, 0.8, 0.0], atol=1e-15)
+
+
+def base(objects, materials, **render_):
+    return parse_scene({
+        "render": {"width": 48, "height": 36, "spp": 1, "integrator": "whitted", **render_},
+        "ambient": [0.1, 0.1, 0.1],
+        "camera": {"origin": [0.013, 0.41, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
+        "lights": [{"type": "point", "position": [-2.0, 3.0, 4.0], "intensity": [1.0, 1.0, 1.0]}],
+        "materials": materials, "objects": objects}, "<whitted test>")
+
+
+BALLS = [{"type": "sphere", "center": [-0.6, 0.0, 0.0], "radius": 0.6, "material": "a"},
+         {"type": "sphere", "center": [0.7, 0.1, -0.5], "radius": 0.5, "material": "b"},
+         {"type": "rectangle", "material": "a",
+          "transform": [{"scale": 3.0}, {"rotate": [1.0, 0.0, 0.0], "angle": -90.0}, {"translate": [0, -0.6, 0]}]}]
+
+
+def test_without_kr_and_kt_whitted_is_the_local_model_exactly():
+    mats = {"a": {"ka": 0.2, "kd": 0.6, "ks": 0.3, "n": 20.0, "Od": [0.9, 0.5, 0.2]}, "b": {"kd": 0.8}}
+    w = base(BALLS, mats)
+    local = dataclasses.replace(w, render=dataclasses.replace(w.render, integrator="local"))
+    assert w.render.shadows and local.render.shadows  # Whitted's S_j: shadow rays by default
+    np.testing.assert_array_equal(render(w), render(local))
+
+
+def test_max_depth_zero_returns_the_background_for_every_secondary_ray():
+    mats = {"a": {"ka": 0.2, "kd": 0.6, "kr": 0.5}, "b": {"kd": 0.8, "kr": [0.2, 0.4, 0.6]}}
+    bg = [0.3, 0.5, 0.7]
+    w = base(BALLS, mats, max_depth=0, background=bg)
+    local = dataclasses.replace(w, render=dataclasses.replace(w.render, integrator="local"))
+    s_w, s_l = render_samples(w), render_samples(local)
+    obj = s_l.labels[..., 0]
+    kr = np.where((obj == 1)[..., None], [0.2, 0.4, 0.6], np.where((obj >= 0)[..., None], 0.5, 0.0))
+    np.testing.assert_allclose(s_w.samples, s_l.samples + kr * np.asarray(bg), atol=2e-7)
+
+
+def test_a_mirror_ball_reflects_a_point_where_the_law_of_reflection_says():
+    # A perfect mirror (kr = 1, nothing else) and a small self-luminous ball: a camera sample is lit
+    # exactly where its ray, reflected off the mirror ball by the law written out here, meets that ball.
+    C, r = np.array([0.0, 0.0, 0.0]), 1.0
+    Q, q = np.array([1.5, 1.2, 1.5]), 0.5
+    s = parse_scene({
+        "render": {"width": 64, "height": 48, "spp": 1, "integrator": "whitted", "max_depth": 1},
+        "camera": {"origin": [0.013, 0.41, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
+        "materials": {"mirror": {"kr": 1.0}, "lamp": {"ki": [1.0, 1.0, 1.0]}},
+        "objects": [{"type": "sphere", "center": C.tolist(), "radius": r, "material": "mirror"},
+                    {"type": "sphere", "center": Q.tolist(), "radius": q, "material": "lamp"}]}, "<mirror>")
+    from phongref.native.camera import primary_rays
+
+    o, d = primary_rays(s.camera, 64, 48, 1)
+    o = np.broadcast_to(np.asarray(o, float), d.shape)
+    d = d.astype(float)
+    image = render_samples(s).samples.reshape(-1, 3)[:, 0]
+
+    def hit_sphere(o, d, c, rad):
+        oc = o - c
+        b = np.sum(oc * d, 1)
+        disc = b * b - (np.sum(oc * oc, 1) - rad * rad)
+        t = -b - np.sqrt(np.maximum(disc, 0))
+        return np.where(disc > 0, t, np.inf), disc
+
+    t, _ = hit_sphere(o, d, C, r)
+    on = np.isfinite(t)
+    P = o + np.where(on, t, 0.0)[:, None] * d
+    n = (P - C) / r
+    R = d - 2 * np.sum(d * n, 1, keepdims=True) * n
+    t_refl, disc = hit_sphere(P, R, Q, q)
+    disc = np.where(on & (t_refl > 0), disc, -1.0)  # the lamp ahead of the reflected ray, not behind it
+    t_lamp, disc_direct = hit_sphere(o, d, Q, q)
+    expected = on & (disc > 0) & ~(np.isfinite(t_lamp) & (t_lamp < t))
+    expected |= np.isfinite(t_lamp) & ~(np.isfinite(t) & (t < t_lamp))
+    margin = (np.abs(disc) > 2e-3) & (np.abs(disc_direct) > 2e-3)  # away from the lamp's outlines
+    assert (expected & on & margin).sum() > 20  # the reflection is there, and not tiny
+    np.testing.assert_array_equal(image[margin] > 0.5, expected[margin])
+
+
+def test_fresnel_weights_sum_to_one():
+    from phongref.native.whitted import reflection_weights
+
+    s = base([BALLS[0]], {"a": {"kd": 0.0, "ior": 1.5, "fresnel": True}, "b": {"kd": 0.5}})
+    from phongref.native.camera import primary_rays
+    from phongref.native.materials import ShadingTables
+    from phongref.native.shapes import Geometry
+
+    g, tables = Geometry(s), ShadingTables.from_scene(s)
+    o, d = primary_rays(s.camera, 48, 36, 1)
+    idx, hits = g.trace(o, d)
+    mats = list(s.materials.values())
+    _, wr, _, wt = reflection_weights(hits, d[idx], tables, np.array([m.ior for m in mats]),
+                                      np.zeros((2, 3)), np.zeros((2, 3)), np.array([m.fresnel for m in mats]))
+    np.testing.assert_allclose(wr + wt, 1.0, atol=1e-6)
+    assert wr.min() > 0.035 and wr.max() < 1.0  # F ≥ 0.04 at normal incidence, more at grazing
+
+
+@pytest.mark.parametrize("name", WHITTED)
+def test_whitted_setups_equal_mitsuba(name):
+    s = setups.load(name).with_render(width=48, height=36, spp=4)
+    c = compare_samples(name, render_samples(s), render_mitsuba_samples(s), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+
+
+def test_whitted_in_mitsubas_scalar_variant():
+    s = setups.load("whitted_1980").with_render(width=16, height=12, spp=1)
+    c = compare_samples("w", render_samples(s), render_mitsuba_samples(s, variant="scalar_rgb"), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+
+
+@pytest.mark.parametrize("change, key, words", [
+    ({"materials": {"a": {"kr": 1.5}}}, "materials.a.kr", "[0, 1]"),
+    ({"materials": {"a": {"kt": -0.1}}}, "materials.a.kt[0]", ""),
+    ({"materials": {"a": {"ior": 0.0}}}, "materials.a.ior", ""),
+    ({"materials": {"a": {"ior": 20.0}}}, "materials.a.ior", "<= 10"),
+    ({"render": {"integrator": "path"}}, "render.integrator", "must be one of local, whitted"),
+    ({"render": {"integrator": "local", "max_depth": 3}}, "render.max_depth", "whitted"),
+    ({"render": {"max_depth": 65}}, "render.max_depth", "<= 64"),
+    ({"objects": [{"type": "mesh", "material": "a", "generate": {"kind": "grid"}, "shading": "flat"}]},
+     "objects[0].shading", "phong"),
+])
+def test_bad_whitted_input_is_one_error_naming_the_key(change, key, words):
+    data = {"render": {"integrator": "whitted"},
+            "camera": {"origin": [0, 0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
+            "materials": {"a": {"kd": 0.5}}, "objects": [BALLS[0]]}
+    for k, v in change.items():
+        data[k] = {**data[k], **v} if isinstance(v, dict) and k != "materials" else v
+        if k == "materials":
+            data[k] = {"a": {"kd": 0.5, **v["a"]}}
+    with pytest.raises(SceneError) as err:
+        parse_scene(data, "<x>")
+    assert err.value.key == key and words in str(err.value), str(err.value)
+
+
+def test_kr_with_the_local_integrator_is_warned_about():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        parse_scene({"camera": {"origin": [0, 0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
+                     "materials": {"a": {"kd": 0.5, "kr": 0.5}}, "objects": [BALLS[0]]}, "<x>")
+    assert [str(w.message) for w in caught if issubclass(w.category, SceneWarning)] == [
+        "<x>: materials.a.kr: the local integrator traces no reflected or refracted rays; "
+        "set render.integrator = \"whitted\" to see it"]

@@ -395,6 +395,24 @@ def cmd_bake(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_raytree(args: argparse.Namespace) -> int:
+    """``phongref raytree SCENE --pixel X Y``: the ray tree of one pixel's centre sample."""
+    from phongref.native.raytree import format_tree, ray_tree
+
+    name, scene = setups.resolve(args.scene)
+    scene = _with_flags(scene, width=args.width, height=args.height)
+    x, y = args.pixel
+    tree = ray_tree(scene, x, y)
+    total = tree.total()
+    r = scene.render
+    depth = f", max_depth {r.max_depth}" if r.integrator == "whitted" else ""
+    print(f"{printable(name)}: pixel ({x}, {y}) of {r.width}x{r.height}, centre sample, "
+          f"{r.integrator} integrator{depth}")
+    print("\n".join(printable(line) for line in format_tree(tree).split("\n")))
+    print(f"sum of the contributions: {total[0]:.6g} {total[1]:.6g} {total[2]:.6g}")
+    return EXIT_OK
+
+
 def _map_size(text: str) -> int | tuple[int, int]:
     """``N`` (square) or ``WxH`` texels, each in 1..8192."""
     parts = text.lower().split("x")
@@ -526,6 +544,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-distance", type=_distance, default=None,
                    help="how far inside the cage a hit may lie (default: twice the cage)")
     p.set_defaults(func=cmd_bake)
+
+    p = sub.add_parser("raytree", help="print the ray tree of one pixel (Whitted ray tracing): every ray, "
+                                       "what it hit, what it carried and gave")
+    p.add_argument("scene", help="built-in setup name or path to a TOML scene")
+    p.add_argument("--pixel", nargs=2, type=int, required=True, metavar=("X", "Y"),
+                   help="column and row (from the top left) of the pixel")
+    p.add_argument("--width", type=int)
+    p.add_argument("--height", type=int)
+    p.set_defaults(func=cmd_raytree)
 
     p = sub.add_parser("show", help="print a built-in setup's TOML (e.g. to render it in another renderer)")
     p.add_argument("name", help="built-in setup name (see 'phongref list')")

@@ -189,3 +189,24 @@ def test_kr_with_the_local_integrator_is_warned_about():
     assert [str(w.message) for w in caught if issubclass(w.category, SceneWarning)] == [
         "<x>: materials.a.kr: the local integrator traces no reflected or refracted rays; "
         "set render.integrator = \"whitted\" to see it"]
+
+
+@pytest.mark.parametrize("name, pixel", [("whitted_refraction", (40, 50)), ("whitted_1980", (70, 40)),
+                                         ("whitted_mirrors", (64, 40))])
+def test_the_ray_tree_sums_to_the_pixel(name, pixel):
+    from phongref.native.raytree import ray_tree
+
+    s = setups.load(name).with_render(spp=1)
+    tree = ray_tree(s, *pixel)
+    assert tree.children  # a real tree: the pixel sees something that reflects or refracts
+    np.testing.assert_allclose(tree.total(), render(s)[pixel[1], pixel[0]], rtol=2e-6, atol=1e-7)
+
+
+def test_the_raytree_command(capsys):
+    from phongref.cli import main
+
+    assert main(["raytree", "whitted_refraction", "--pixel", "40", "50"]) == 0
+    out = capsys.readouterr().out
+    assert "camera ray (depth 0" in out and "refracted ray (depth 1" in out and "sum of the contributions" in out
+    assert main(["raytree", "whitted_refraction", "--pixel", "400", "50"]) == 2
+    assert "outside the 128x96 image" in capsys.readouterr().err

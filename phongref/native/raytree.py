@@ -1,0 +1,114 @@
+"""The ray tree of one camera sample (Whitted 1980): every ray, what it hit, what it carried and gave.
+
+:func:`ray_tree` traces one ray at a time, depth first, with the same
+functions as the wavefront tracer (:mod:`phongref.native.whitted`), and
+records each node: its kind (camera, reflected, refracted), depth, the
+object it hit (or the background), the coefficient it carries (the product
+of kr / kt / Fresnel weights from the camera), its shadow rays (one per
+light: seen or blocked) and its contribution to the pixel. The
+contributions sum to the sample's Whitted radiance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from phongref.native.camera import primary_rays
+from phongref.native.lights import shadow_origins
+from phongref.native.materials import ShadingTables
+from phongref.native.shading import shade
+from phongref.native.shapes import Geometry
+from phongref.native.whitted import reflection_weights
+from phongref.scene import Scene
+
+__all__ = ["RayNode", "ray_tree", "format_tree"]
+
+f32 = np.float32
+
+
+@dataclass
+class RayNode:
+    """One ray of the tree."""
+
+    kind: str  # "camera", "reflected", "refracted"
+    depth: int
+    origin: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    weight: tuple[float, float, float]  # the coefficient the ray carries to the pixel
+    hit: str  # "object 2 (sphere, material glass)", "background", "not traced (max_depth)"
+    t: float | None
+    shadows: list[str] = field(default_factory=list)  # per light: "light 0: seen" / "blocked" / "faces away"
+    contribution: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    children: list[RayNode] = field(default_factory=list)
+
+    def total(self) -> np.ndarray:
+        """The contribution of this ray and all below it."""
+        return np.asarray(self.contribution) + sum((c.total() for c in self.children), np.zeros(3))
+
+
+def _describe(scene: Scene, i: int) -> str:
+    obj = scene.objects[i]
+    return f"object {i} ({obj.type}, material {obj.material})"
+
+
+def ray_tree(scene: Scene, x: int, y: int) -> RayNode:
+    """The ray tree of pixel (x, y)'s centre sample (column x, row y from the top)."""
+    from phongref.errors import PhongrefError
+
+    r = scene.render
+    if not (0 <= x < r.width and 0 <= y < r.height):
+        raise PhongrefError(f"--pixel {x} {y}: outside the {r.width}x{r.height} image")
+    geometry, tables = Geometry(scene), ShadingTables.from_scene(scene)
+    origin, d = primary_rays(scene.camera, r.width, r.height, 1, slice(y, y + 1), slice(x, x + 1))
+    o = np.broadcast_to(np.asarray(origin, f32), d.shape).copy()
+    mats = list(scene.materials.values())
+    kr = np.array([m.kr for m in mats], np.float64)
+    kt = np.array([m.kt for m in mats], np.float64)
+    ior = np.array([m.ior for m in mats], np.float64)
+    fresnel = np.array([m.fresnel for m in mats], bool)
+    whitted = r.integrator == "whitted"
+
+    def trace(o, d, w, kind, depth) -> RayNode:
+        node = RayNode(kind, depth, tuple(map(float, o[0])), tuple(map(float, d[0])), tuple(map(float, w)),
+                       "", None)
+        if whitted and depth > r.max_depth:
+            node.hit = "not traced (beyond max_depth): the background"
+            node.contribution = tuple(map(float, w * np.asarray(r.background)))
+            return node
+        idx, hits = geometry.trace(o, d, want_uv=tables.needs_uv)
+        if not idx.size:
+            node.hit = "background"
+            node.contribution = tuple(map(float, w * np.asarray(r.background)))
+            return node
+        i = int(hits.obj[0])
+        node.hit, node.t = _describe(scene, i), float(hits.t[0])
+        seen = np.zeros((1, len(scene.lights)), bool)
+        local = shade(hits, scene, tables, geometry, seen)[0]
+        node.contribution = tuple(map(float, w * local))
+        for j in range(len(scene.lights)):
+            node.shadows.append(f"light {j}: {'seen' if seen[0, j] else 'blocked or behind'}")
+        if not whitted:
+            return node
+        R, wr, T, wt = reflection_weights(hits, d, tables, ior, kr, kt, fresnel)
+        for direction, weight, child in ((R, wr, "reflected"), (T, wt, "refracted")):
+            cw = w * weight[0]
+            if cw.any():
+                co = shadow_origins(hits.p, hits.ng, direction)
+                node.children.append(trace(co, direction, cw, child, depth + 1))
+        return node
+
+    return trace(o, d, np.ones(3, f32), "camera", 0)
+
+
+def format_tree(node: RayNode, indent: str = "") -> str:
+    """The tree as indented text, one ray per line, with what each gave."""
+    c = node.contribution
+    w = node.weight
+    line = (f"{indent}{node.kind} ray (depth {node.depth}, carries {w[0]:.4g} {w[1]:.4g} {w[2]:.4g}): "
+            f"{node.hit}" + (f" at t = {node.t:.5g}" if node.t is not None else "")
+            + f" → gives {c[0]:.5g} {c[1]:.5g} {c[2]:.5g}")
+    lines = [line] + [f"{indent}    shadow ray to {s}" for s in node.shadows]
+    lines += [format_tree(ch, indent + "    ") for ch in node.children]
+    return "\n".join(lines)

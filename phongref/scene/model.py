@@ -386,6 +386,8 @@ class Scene:
             return self
         current = {k: list(v) if isinstance(v, tuple) else v
                    for k, v in dataclasses.asdict(self.render).items()}
+        if current.get("integrator") != "whitted" and "integrator" not in changes:
+            current.pop("max_depth", None)  # only a whitted scene may name it
         merged = current | changes
         from phongref.scene.parse import _parse_render, _Table  # parse builds on this module
 

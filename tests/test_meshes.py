@@ -454,13 +454,17 @@ def test_file_problems_raise_one_line_naming_the_file(tmp_path, monkeypatch):
 
 def test_builtin_meshes():
     assert meshes.builtin_mesh_names() == ("corrugated", "corrugated_split", "cube", "cube_faceted", "octahedron",
-                                           "t_junction", "t_junction_fixed")
+                                           "prism", "t_junction", "t_junction_fixed")
+    prism = load_quietly(meshes.builtin_mesh_path("prism"))  # closed, its flat faces outward of its centroid
+    assert len(prism.boundary_edges(weld=True)) == 0
+    centre = prism.vertices.mean(axis=0)
+    assert (prism.face_normals() * (prism.vertices[prism.faces].mean(axis=1) - centre)).sum(axis=1).min() > 0
     for name in ("cube", "cube_faceted", "octahedron"):  # the solids (the rest are open demo sheets)
         m = load_quietly(meshes.builtin_mesh_path(name))
         assert (m.face_normals() * m.vertices[m.faces].mean(axis=1)).sum(axis=1).min() > 0  # outward
         assert len(m.boundary_edges(weld=True)) == 0  # closed
         assert meshes.load_builtin_mesh(name).face_count == m.face_count
-    assert "known: corrugated, corrugated_split, cube, cube_faceted, octahedron, t_junction" in one_line_error(
+    assert "known: corrugated, corrugated_split, cube, cube_faceted, octahedron, prism, t_junction" in one_line_error(
         "built-in meshes", lambda: meshes.builtin_mesh_path("teapot"))
 
 

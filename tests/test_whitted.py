@@ -146,8 +146,13 @@ def test_fresnel_weights_sum_to_one():
 
 @pytest.mark.parametrize("name", WHITTED)
 def test_whitted_setups_equal_mitsuba(name):
+    from phongref.mitsuba import variant as mv
+
+    if mv.probe_variant(mv.FAST_VARIANT) is not None:
+        pytest.skip(f"{mv.FAST_VARIANT} cannot render here")
     s = setups.load(name).with_render(width=48, height=36, spp=4)
-    c = compare_samples(name, render_samples(s), render_mitsuba_samples(s), scene=s)
+    # llvm by name: an earlier test may have made the default fall back to scalar.
+    c = compare_samples(name, render_samples(s), render_mitsuba_samples(s, variant=mv.FAST_VARIANT), scene=s)
     assert c.passed, [x.describe() for x in c.failures]
 
 

@@ -492,7 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("gallery", help="render Foley's Kd / Ka / specular sphere figures, the shading "
                        "modes (flat, Gouraud, Phong) and the normal-map baking demo with both renderers")
     p.add_argument("which", nargs="?", default="all",
-                   choices=("kd", "ka", "specular", "shading", "baking", "all"))
+                   choices=("kd", "ka", "specular", "shading", "baking", "whitted", "all"))
     p.add_argument("-o", "--output", default="reports/gallery", help="folder (default: reports/gallery/)")
     p.add_argument("--encoding", choices=ENCODINGS, default="linear",
                    help="display encoding (default: linear, as Foley's figures)")

@@ -215,3 +215,15 @@ def test_the_raytree_command(capsys):
     assert "camera ray (depth 0" in out and "refracted ray (depth 1" in out and "sum of the contributions" in out
     assert main(["raytree", "whitted_refraction", "--pixel", "400", "50"]) == 2
     assert "outside the 128x96 image" in capsys.readouterr().err
+
+
+def test_the_depth_images_sum_to_the_render():
+    from phongref.native.whitted import render_by_depth
+
+    s = setups.load("whitted_1980").with_render(width=48, height=36, spp=4)
+    images, stats = render_by_depth(s)
+    assert images.shape == (s.render.max_depth + 2, 36, 48, 3)
+    np.testing.assert_allclose(images.sum(axis=0), render(s), atol=2e-6)
+    assert images[1].max() > 0.05 and images[3].max() > 0.01  # the deeper levels do give something
+    assert stats.rays[0] == 48 * 36 * 4 and stats.tests[0] == stats.rays[0] * len(s.objects)
+    assert all(h <= r for h, r in zip(stats.hits, stats.rays, strict=True))

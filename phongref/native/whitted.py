@@ -41,7 +41,8 @@ from phongref.native.shading import shade
 from phongref.native.shapes import Geometry
 from phongref.scene import Scene
 
-__all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights"]
+__all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights",
+           "render_by_depth"]
 
 f32 = np.float32
 #: Labels are sums mod 2²⁴: exact in float32 (Mitsuba's AOVs).
@@ -55,6 +56,8 @@ class WhittedStats:
     rays: list[int] = field(default_factory=list)
     hits: list[int] = field(default_factory=list)
     trace_seconds: list[float] = field(default_factory=list)
+    tests: list[int] = field(default_factory=list)
+    shadow_tests: list[int] = field(default_factory=list)
 
 
 def node_hash(path: np.ndarray, obj: np.ndarray, prim: np.ndarray, lights: np.ndarray) -> np.ndarray:
@@ -105,13 +108,19 @@ def reflection_weights(hits: Hits, d: np.ndarray, tables: ShadingTables, ior: np
 
 
 def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origin: np.ndarray,
-                  d: np.ndarray, labels: bool = False, stats: WhittedStats | None = None):
+                  d: np.ndarray, labels: bool = False, stats: WhittedStats | None = None,
+                  by_depth: np.ndarray | None = None):
     """Whitted radiance of the camera rays ``origin + t·d``, ``(N, 3)`` float32, and their labels.
 
     ``origin`` ``(3,)`` or ``(N, 3)``, ``d`` unit ``(N, 3)``. With ``labels``,
     also ``(tree, first_obj, first_seen)``: the ray-tree sum ``(N,)`` int32
     (module doc), the object the camera ray hit (-1: none) and the lights its
     hit sees ``(N, L)`` bool; else None.
+
+    ``stats`` collects the live rays, hits, ray–object tests and tracing time
+    per depth; ``by_depth``, a zeroed ``(max_depth + 2, N, 3)`` float64 array,
+    receives each depth's contribution separately (the last slot: the
+    background returned by rays beyond ``max_depth``); they sum to the result.
     """
     import time
 
@@ -142,13 +151,22 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
             stats.rays.append(int(sample.size))
             stats.hits.append(int(idx.size))
             stats.trace_seconds.append(time.perf_counter() - t0)
+            # Ray–object tests, brute force over the objects (a mesh is one object here): the
+            # nearest-hit rays, and the shadow rays of the hits (one per light, every object).
+            stats.tests.append(int(sample.size) * len(scene.objects))
+            stats.shadow_tests.append(int(idx.size) * lights * len(scene.objects) if scene.render.shadows
+                                      else 0)
         missed = np.ones(sample.size, bool)
         missed[idx] = False
         np.add.at(L, sample[missed], w[missed] * background)
+        if by_depth is not None:
+            np.add.at(by_depth[depth], sample[missed], w[missed] * background)
         seen = np.zeros((idx.size, lights), bool) if labels else None
         if idx.size:
             local = shade(hits, scene, tables, geometry, seen)
             np.add.at(L, sample[idx], w[idx] * local)
+            if by_depth is not None:
+                np.add.at(by_depth[depth], sample[idx], w[idx] * local)
         if labels:
             obj = np.full(sample.size, -1, np.int32)
             prim = np.full(sample.size, -1, np.int32)
@@ -185,9 +203,33 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
         w, sample, path = np.concatenate(children_w), np.concatenate(children_s), np.concatenate(children_p)
         if depth + 1 > scene.render.max_depth:  # too deep: they return the background
             np.add.at(L, sample, w * background)
+            if by_depth is not None:
+                np.add.at(by_depth[-1], sample, w * background)
             break
     out = L.astype(f32)
     if not labels:
         return out, None
     return out, ((tree % np.uint32(LABEL_MODULUS)).astype(np.int32), first_obj, first_seen)
+
+
+def render_by_depth(scene: Scene) -> tuple[np.ndarray, WhittedStats]:
+    """Each depth's contribution as an image, ``(max_depth + 2, H, W, 3)`` float32, and the statistics.
+
+    Slot k holds what the rays of depth k gave (their local model, or the
+    background where they missed); the last slot the background returned by
+    rays beyond ``max_depth``. Box-filtered like a render: the slots sum to
+    :func:`phongref.native.render` (up to float32 rounding).
+    """
+    from phongref.native.camera import primary_rays
+
+    r = scene.render
+    geometry, tables = Geometry(scene), ShadingTables.from_scene(scene)
+    origin, d = primary_rays(scene.camera, r.width, r.height, r.strata)
+    slots = np.zeros((r.max_depth + 2, d.shape[0], 3))
+    stats = WhittedStats()
+    trace_whitted(scene, geometry, tables, origin, d, stats=stats, by_depth=slots)
+    k = r.strata
+    # primary_rays orders the samples (stratum row, stratum column, pixel row, pixel column).
+    images = slots.reshape(len(slots), k * k, r.height, r.width, 3).mean(axis=1)
+    return images.astype(np.float32), stats
 

@@ -26,7 +26,7 @@ from phongref.scene import Scene, parse_scene  # noqa: E402
 __all__ = ["FIGURES", "SETUP_NOTE", "Sphere", "Figure", "figure_spheres", "render_figure",
            "composite_png", "write_figure_files", "gallery_count", "resolve_keys", "build_gallery"]
 
-FIGURES = ("kd", "ka", "specular", "shading", "baking")
+FIGURES = ("kd", "ka", "specular", "shading", "baking", "whitted")
 
 LIGHT_DIRECTION = [1.0, -1.0, -1.0]
 CAMERA = {"origin": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 32.0}
@@ -45,6 +45,8 @@ TITLES = {
                 "Phong (Foley §16.2.3–16.2.5)"),
     "baking": ("Normal-map baking: a displaced sphere of 65 024 triangles, the 960-triangle sphere with the "
                "normal map baked from it, and that sphere alone"),
+    "whitted": ("Whitted ray tracing (1980): a hollow glass ball and a mirror ball over a checkerboard, "
+                "by depth"),
 }
 
 #: Figures whose setup differs from SETUP_NOTE's.
@@ -54,6 +56,8 @@ NOTES = {
                 "the equator, whose edges would otherwise lie in the plane of the middle row of samples; "
                 "one white point light at (-3, 3, 5), fatt = 1; ka = 0.2, kd = 0.6, ks = 0.4, n = 20, "
                 "Od = (0.8, 0.2, 0.1), Ia = 0.3) at the figure's size, in each shading mode."),
+    "whitted": ("The setup whitted_1980 at the figure's size (3:4), max_depth 5. The depth images are "
+                "native; each shows what the rays of that depth gave, and together they sum to the render."),
     "baking": ("Each cell: one of the setups bake_high, bake_low_mapped, bake_low at the figure's size "
                "(3:4). The map (512 × 256 texels, 8-bit) was baked by 'phongref bake bake_high#0 "
                "bake_low#0 --size 512x256' in Mitsuba 3.9.1's tangent frame."),
@@ -81,6 +85,7 @@ class Figure:
     comparisons: list[Comparison]
     study: list | None = None  # the shading figure's error study (shading_modes.StudyPoint)
     baking: object | None = None  # the baking figure's study (baking.BakingStudy)
+    whitted: object | None = None  # the Whitted figure's study (whitted.WhittedStudy)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -132,6 +137,12 @@ def figure_spheres(key: str, size: int = 128, spp: int = 4) -> list[Sphere]:
 
         return [Sphere(name, LABELS[name], 0, c, scene)
                 for c, (name, scene) in enumerate(baking_scenes((size, max(1, 3 * size // 4)), spp).items())]
+    if key == "whitted":
+        from phongref import setups
+        from phongref.report.whitted import SETUP
+
+        scene = setups.load(SETUP).with_render(width=size, height=max(1, 3 * size // 4), spp=spp)
+        return [Sphere(SETUP, "whitted_1980", 0, 0, scene)]
     raise PhongrefError(f"unknown gallery {key!r}; choose one of {', '.join(FIGURES)} or all")
 
 
@@ -154,7 +165,12 @@ def render_figure(key: str, size: int = 128, spp: int = 4, variant: str | None =
         from phongref.report.baking import baking_study
 
         baking = baking_study(*(c.native for c in comparisons))
-    return Figure(key, TITLES[key], spheres, comparisons, study, baking)
+    whitted = None
+    if key == "whitted":
+        from phongref.report.whitted import PIXEL, whitted_study
+
+        whitted = whitted_study(spheres[0].scene, PIXEL)
+    return Figure(key, TITLES[key], spheres, comparisons, study, baking, whitted)
 
 
 def composite_png(path: Path, figure: Figure, which: str, encoding: str) -> None:
@@ -213,6 +229,14 @@ def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
 
         error_map_png(out / f"{figure.key}-error.png", *(c.native for c in figure.comparisons))
         data["baking"] = {"plot": f"{figure.key}-error.png", "study": figure.baking, "band": OUTLINE_PIXELS}
+    data["whitted"] = None
+    if figure.whitted is not None:
+        from phongref.report.whitted import depth_plot_png, depth_strip_png
+
+        depth_strip_png(out / f"{figure.key}-depths.png", figure.whitted)
+        depth_plot_png(out / f"{figure.key}-rays.png", figure.whitted)
+        data["whitted"] = {"strip": f"{figure.key}-depths.png", "plot": f"{figure.key}-rays.png",
+                           "study": figure.whitted}
     return data
 
 

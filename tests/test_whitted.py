@@ -227,3 +227,23 @@ def test_the_depth_images_sum_to_the_render():
     assert images[1].max() > 0.05 and images[3].max() > 0.01  # the deeper levels do give something
     assert stats.rays[0] == 48 * 36 * 4 and stats.tests[0] == stats.rays[0] * len(s.objects)
     assert all(h <= r for h, r in zip(stats.hits, stats.rays, strict=True))
+
+
+def test_the_three_ways_find_the_same_hits_with_fewer_tests():
+    from phongref.native.accel import brute_force, bvh_traversal, object_culling
+    from phongref.native.camera import primary_rays
+    from phongref.report.whitted import icosahedra
+    from phongref.scene import Camera
+
+    cam = Camera(origin=(0.0, 0.0, 10.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=45.0)
+    o, d = primary_rays(cam, 24, 18, 1)
+    v, f, obj = icosahedra(200)
+    b, c, h = brute_force(v, f, o, d), object_culling(v, f, obj, o, d), bvh_traversal(v, f, o, d)
+    hit = np.isfinite(b.t)
+    assert 0.1 < hit.mean() < 0.95
+    np.testing.assert_array_equal(np.isfinite(c.t), hit)
+    np.testing.assert_array_equal(np.isfinite(h.t), hit)
+    np.testing.assert_allclose(c.t[hit], b.t[hit], rtol=1e-12)
+    np.testing.assert_allclose(h.t[hit], b.t[hit], rtol=1e-6)  # the BVH holds float32 triangles
+    assert b.tests == len(f) and c.box_tests == 200
+    assert h.tests < c.tests < b.tests / 5

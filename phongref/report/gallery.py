@@ -231,12 +231,13 @@ def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
         data["baking"] = {"plot": f"{figure.key}-error.png", "study": figure.baking, "band": OUTLINE_PIXELS}
     data["whitted"] = None
     if figure.whitted is not None:
-        from phongref.report.whitted import depth_plot_png, depth_strip_png
+        from phongref.report.whitted import acceleration_plot_png, depth_plot_png, depth_strip_png
 
         depth_strip_png(out / f"{figure.key}-depths.png", figure.whitted)
         depth_plot_png(out / f"{figure.key}-rays.png", figure.whitted)
+        acceleration_plot_png(out / f"{figure.key}-acceleration.png", figure.whitted.acceleration)
         data["whitted"] = {"strip": f"{figure.key}-depths.png", "plot": f"{figure.key}-rays.png",
-                           "study": figure.whitted}
+                           "acceleration": f"{figure.key}-acceleration.png", "study": figure.whitted}
     return data
 
 

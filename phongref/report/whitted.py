@@ -18,7 +18,8 @@ import numpy as np
 from phongref.image import atomic_path, to_display
 from phongref.scene import Scene
 
-__all__ = ["SETUP", "PIXEL", "WhittedStudy", "whitted_study", "depth_strip_png", "depth_plot_png"]
+__all__ = ["SETUP", "PIXEL", "WhittedStudy", "whitted_study", "depth_strip_png", "depth_plot_png",
+           "OBJECT_COUNTS", "AccelerationRow", "icosahedra", "acceleration_study", "acceleration_plot_png"]
 
 #: The figure's scene, and the pixel (at 128 × 96) whose tree it prints: inside the hollow glass ball.
 SETUP = "whitted_1980"
@@ -37,6 +38,7 @@ class WhittedStudy:
     pixel: tuple[int, int]
     tree: str
     sum_error: float  # max |Σ depth images − render| over the render's maximum
+    acceleration: list | None = None  # AccelerationRow per object count
 
 
 def whitted_study(scene: Scene, pixel: tuple[int, int]) -> WhittedStudy:
@@ -52,7 +54,8 @@ def whitted_study(scene: Scene, pixel: tuple[int, int]) -> WhittedStudy:
     y = min(r.height - 1, pixel[1] * r.height // 96)
     tree = format_tree(ray_tree(scene, x, y))
     err = float(np.abs(images.sum(axis=0) - full).max() / max(float(full.max()), 1e-30))
-    return WhittedStudy(images, stats.rays, stats.hits, stats.tests, stats.shadow_tests, (x, y), tree, err)
+    return WhittedStudy(images, stats.rays, stats.hits, stats.tests, stats.shadow_tests, (x, y), tree, err,
+                        acceleration_study())
 
 
 def depth_strip_png(path: Path, study: WhittedStudy, encoding: str = "srgb") -> None:
@@ -93,6 +96,77 @@ def depth_plot_png(path: Path, study: WhittedStudy) -> None:
     ax.set_xticks(depth)
     ax.legend(fontsize=7)
     ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+
+#: Object counts of the acceleration study: icosahedra of 20 triangles, 20 to 100 000 triangles.
+OBJECT_COUNTS = (1, 5, 25, 125, 625, 5000)
+
+
+@dataclass(frozen=True)
+class AccelerationRow:
+    """Tests per ray of the three methods for one scene of ``objects`` icosahedra."""
+
+    objects: int
+    triangles: int
+    brute_force: float
+    culling: float
+    bvh: float
+    bvh_boxes: float
+    bvh_triangles: float
+
+
+def icosahedra(n: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` small icosahedra at random in a 8 × 6 × 4 box (sized so the cloud stays about as dense):
+    vertices, faces, and the object of each face."""
+    from phongref.scene import meshes
+
+    ico = meshes.icosphere(0)
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(-1, 1, (n, 3)) * [4.0, 3.0, 2.0]
+    size = 0.35 / max(1.0, n / 200) ** (1 / 3)
+    v = (ico.vertices[None] * size + centres[:, None]).reshape(-1, 3)
+    f = (ico.faces[None] + (np.arange(n) * len(ico.vertices))[:, None, None]).reshape(-1, 3)
+    return v.astype(np.float32), f.astype(np.int32), np.repeat(np.arange(n), len(ico.faces))
+
+
+def acceleration_study(counts=OBJECT_COUNTS, rays: tuple[int, int] = (32, 24)) -> list[AccelerationRow]:
+    """Intersection tests per camera ray, brute force vs bounding-box culling vs the BVH
+    (:mod:`phongref.native.accel`), over clouds of icosahedra; all three find the same hits."""
+    from phongref.native.accel import brute_force, bvh_traversal, object_culling
+    from phongref.native.camera import primary_rays
+    from phongref.scene import Camera
+
+    cam = Camera(origin=(0.0, 0.0, 10.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=45.0)
+    o, d = primary_rays(cam, rays[0], rays[1], 1)
+    rows = []
+    for n in counts:
+        v, f, obj = icosahedra(n)
+        b, c, h = brute_force(v, f, o, d), object_culling(v, f, obj, o, d), bvh_traversal(v, f, o, d)
+        rows.append(AccelerationRow(n, len(f), b.tests, c.tests, h.tests, h.box_tests, h.triangle_tests))
+    return rows
+
+
+def acceleration_plot_png(path: Path, rows: list[AccelerationRow]) -> None:
+    """Tests per ray against the triangle count, log-log: brute force and culling grow linearly,
+    the BVH like log n."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = [r.triangles for r in rows]
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    ax.loglog(n, [r.brute_force for r in rows], "o-", label="brute force (every triangle)")
+    ax.loglog(n, [r.culling for r in rows], "s-", label="bounding boxes of objects, then their triangles")
+    ax.loglog(n, [r.bvh for r in rows], "^-", label="BVH (box and triangle tests)")
+    ax.set_xlabel("triangles in the scene")
+    ax.set_ylabel("intersection tests per ray")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100)

@@ -45,10 +45,9 @@ def main() -> int:
     for n in OBJECT_COUNTS:
         v, f, obj = icosahedra(n)
         cells = []
-        for fn in (lambda: brute_force(v, f, o, d), lambda: object_culling(v, f, obj, o, d),
-                   lambda: bvh_traversal(v, f, o, d)):
+        for fn, extra in ((brute_force, ()), (object_culling, (obj,)), (bvh_traversal, ())):
             t0 = time.perf_counter()
-            c = fn()
+            c = fn(v, f, *extra, o, d)
             cells.append(f"{c.tests:.4g} ({time.perf_counter() - t0:.3f} s)")
         print(f"| {n} | {len(f)} | " + " | ".join(cells) + " |")
 
@@ -64,8 +63,8 @@ def main() -> int:
         return wrapper
 
     nearest, occluded = Geometry.nearest, Geometry.occluded
-    print(f"\nWhitted setups at {args.size[0]}×{args.size[1]}, 1 spp: share of the native render in intersection "
-          "routines")
+    print(f"\nWhitted setups at {args.size[0]}×{args.size[1]}, 1 spp: share of the native render in "
+          "intersection routines")
     print("| setup | render s | intersections s | share |")
     print("|---|---:|---:|---:|")
     for name in [n for n in setups.names() if n.startswith("whitted_")]:

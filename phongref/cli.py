@@ -410,6 +410,11 @@ def cmd_raytree(args: argparse.Namespace) -> int:
           f"{r.integrator} integrator{depth}")
     print("\n".join(printable(line) for line in format_tree(tree).split("\n")))
     print(f"sum of the contributions: {total[0]:.6g} {total[1]:.6g} {total[2]:.6g}")
+    if args.output:
+        from phongref.native.raytree import draw_tree
+
+        draw_tree(tree, args.output, f"{name}: the ray tree of pixel ({x}, {y})")
+        print(f"wrote {printable(args.output)}")
     return EXIT_OK
 
 
@@ -550,6 +555,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="built-in setup name or path to a TOML scene")
     p.add_argument("--pixel", nargs=2, type=int, required=True, metavar=("X", "Y"),
                    help="column and row (from the top left) of the pixel")
+    p.add_argument("-o", "--output", help="also draw the tree: .svg or .png")
     p.add_argument("--width", type=int)
     p.add_argument("--height", type=int)
     p.set_defaults(func=cmd_raytree)

@@ -247,3 +247,14 @@ def test_the_three_ways_find_the_same_hits_with_fewer_tests():
     np.testing.assert_allclose(h.t[hit], b.t[hit], rtol=1e-6)  # the BVH holds float32 triangles
     assert b.tests == len(f) and c.box_tests == 200
     assert h.tests < c.tests < b.tests / 5
+
+
+def test_the_raytree_command_draws_the_tree(tmp_path, capsys):
+    from phongref.cli import main
+
+    out = tmp_path / "tree.svg"
+    assert main(["raytree", "whitted_refraction", "--pixel", "40", "50", "-o", str(out)]) == 0
+    svg = out.read_text()
+    assert svg.startswith("<?xml") and "refracted" in svg and "not traced" in svg
+    assert main(["raytree", "whitted_refraction", "--pixel", "40", "50", "-o", str(tmp_path / "t.jpg")]) == 2
+    assert ".svg or .png" in capsys.readouterr().err

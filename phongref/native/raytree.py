@@ -23,7 +23,7 @@ from phongref.native.shapes import Geometry
 from phongref.native.whitted import reflection_weights
 from phongref.scene import Scene
 
-__all__ = ["RayNode", "ray_tree", "format_tree"]
+__all__ = ["RayNode", "ray_tree", "format_tree", "draw_tree"]
 
 f32 = np.float32
 
@@ -112,3 +112,73 @@ def format_tree(node: RayNode, indent: str = "") -> str:
     lines = [line] + [f"{indent}    shadow ray to {s}" for s in node.shadows]
     lines += [format_tree(ch, indent + "    ") for ch in node.children]
     return "\n".join(lines)
+
+
+#: Edge colours by ray kind.
+_COLOURS = {"camera": "#444444", "reflected": "#1f77b4", "refracted": "#2ca02c"}
+
+
+def draw_tree(node: RayNode, path, title: str = "") -> None:
+    """Draw the tree (``.svg`` or ``.png`` by the suffix): one box per ray, depth downwards.
+
+    Each box names what the ray hit and what it gave (the channels' mean);
+    edges are coloured by kind (reflected blue, refracted green), dashed
+    where a ray was not traced (beyond max_depth); each hit's shadow rays
+    are listed in its box (✓ seen, ✗ blocked or behind).
+    """
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from phongref.errors import PhongrefError
+    from phongref.image import atomic_path
+
+    path = Path(path)
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in ("svg", "png"):
+        raise PhongrefError(f"{path}: the tree is drawn as .svg or .png")
+    # Leaves left to right, parents centred over their children.
+    positions: dict[int, tuple[float, int]] = {}
+    order: list[RayNode] = []
+    leaf = [0]
+
+    def place(n: RayNode) -> float:
+        order.append(n)
+        if not n.children:
+            x = float(leaf[0])
+            leaf[0] += 1
+        else:
+            xs = [place(c) for c in n.children]
+            x = sum(xs) / len(xs)
+        positions[id(n)] = (x, n.depth)
+        return x
+
+    place(node)
+    width = max(leaf[0], 1)
+    depth = max(n.depth for n in order) + 1
+    fig, ax = plt.subplots(figsize=(min(1.5 * width + 1, 32), 1.3 * depth + 1))
+    for n in order:
+        x, y = positions[id(n)]
+        for c in n.children:
+            cx, cy = positions[id(c)]
+            ax.plot([x, cx], [-y, -cy], color=_COLOURS.get(c.kind, "k"),
+                    linestyle="--" if c.hit.startswith("not traced") else "-", linewidth=1.2, zorder=1)
+        hit = n.hit.split(" (")[0] if n.hit.startswith("object") else n.hit.split(":")[0]
+        gave = sum(n.contribution) / 3
+        shadows = " ".join(("✓" if s.endswith("seen") else "✗") for s in n.shadows)
+        text = f"{n.kind}\n{hit}\ncarries {sum(n.weight) / 3:.3g}\ngives {gave:.3g}" + (f"\nlights {shadows}"
+                                                                                         if shadows else "")
+        ax.text(x, -y, text, ha="center", va="center", fontsize=6, zorder=2,
+                bbox={"boxstyle": "round", "facecolor": "white", "edgecolor": _COLOURS.get(n.kind, "k")})
+    ax.set_xlim(-0.7, width - 0.3)
+    ax.set_ylim(-depth + 0.4, 0.6)
+    ax.axis("off")
+    if title:
+        ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=110)
+    plt.close(fig)

@@ -236,8 +236,14 @@ def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:
         depth_strip_png(out / f"{figure.key}-depths.png", figure.whitted)
         depth_plot_png(out / f"{figure.key}-rays.png", figure.whitted)
         acceleration_plot_png(out / f"{figure.key}-acceleration.png", figure.whitted.acceleration)
+        from phongref.native.raytree import draw_tree, ray_tree
+
+        x, y = figure.whitted.pixel
+        draw_tree(ray_tree(figure.spheres[0].scene, x, y), out / f"{figure.key}-tree.png",
+                  f"whitted_1980: the ray tree of pixel ({x}, {y})")
         data["whitted"] = {"strip": f"{figure.key}-depths.png", "plot": f"{figure.key}-rays.png",
-                           "acceleration": f"{figure.key}-acceleration.png", "study": figure.whitted}
+                           "acceleration": f"{figure.key}-acceleration.png", "tree": f"{figure.key}-tree.png",
+                           "study": figure.whitted}
     return data
 
 

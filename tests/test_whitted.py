@@ -163,8 +163,13 @@ def test_whitted_in_mitsubas_scalar_variant():
 
 
 @pytest.mark.parametrize("change, key, words", [
-    ({"materials": {"a": {"kr": 1.5}}}, "materials.a.kr", "[0, 1]"),
-    ({"materials": {"a": {"kt": -0.1}}}, "materials.a.kt[0]", ""),
+    ({"materials": {"a": {"kr": 1.5}}}, "materials.a.kr", "must be <= 1"),
+    ({"materials": {"a": {"kt": -0.1}}}, "materials.a.kt", ">= 0"),
+    ({"materials": {"a": {"kt": [0.1, -0.1, 0.1]}}}, "materials.a.kt[1]", ">= 0"),
+    ({"materials": {"a": {"kr": "high"}}}, "materials.a.kr", "a number or an array of 3 numbers"),
+    ({"materials": {"a": {"kr": {"checkerboard": {}}}}}, "materials.a.kr", "textures are not supported"),
+    ({"render": {"min_weight": 2.0}}, "render.min_weight", "<= 1"),
+    ({"depth_cue": {"colour": [0.5, 0.5, 0.5], "near": 1.0, "far": 5.0}}, "depth_cue", "one or the other"),
     ({"materials": {"a": {"ior": 0.0}}}, "materials.a.ior", ""),
     ({"materials": {"a": {"ior": 20.0}}}, "materials.a.ior", "<= 10"),
     ({"render": {"integrator": "path"}}, "render.integrator", "must be one of local, whitted"),
@@ -178,7 +183,7 @@ def test_bad_whitted_input_is_one_error_naming_the_key(change, key, words):
             "camera": {"origin": [0, 0, 4.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
             "materials": {"a": {"kd": 0.5}}, "objects": [BALLS[0]]}
     for k, v in change.items():
-        data[k] = {**data[k], **v} if isinstance(v, dict) and k != "materials" else v
+        data[k] = {**data.get(k, {}), **v} if isinstance(v, dict) and k != "materials" else v
         if k == "materials":
             data[k] = {"a": {"kd": 0.5, **v["a"]}}
     with pytest.raises(SceneError) as err:
@@ -255,6 +260,50 @@ def test_the_raytree_command_draws_the_tree(tmp_path, capsys):
     out = tmp_path / "tree.svg"
     assert main(["raytree", "whitted_refraction", "--pixel", "40", "50", "-o", str(out)]) == 0
     svg = out.read_text()
-    assert svg.startswith("<?xml") and "refracted" in svg and "not traced" in svg
+    assert svg.startswith("<?xml") and "refracted" in svg and "camera" in svg and "background" in svg
     assert main(["raytree", "whitted_refraction", "--pixel", "40", "50", "-o", str(tmp_path / "t.jpg")]) == 2
     assert ".svg or .png" in capsys.readouterr().err
+
+
+def test_energy_warnings():
+    def warned(mat):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            base([BALLS[0]], {"a": mat})
+        return [str(w.message) for w in caught if issubclass(w.category, SceneWarning)]
+
+    assert any("kr + kt = 1.5 > 1" in m for m in warned({"kr": 0.7, "kt": 0.8}))
+    assert any("fresnel = true replaces kr and kt" in m for m in warned({"kr": 0.3, "fresnel": True}))
+    assert warned({"kr": 0.3, "kt": 0.7}) == []
+
+
+def test_min_weight_bounds_an_exploding_tree():
+    # Two glass balls inside a mirror ball: every glass hit splits. With min_weight the live rays
+    # per camera sample stay below 1/min_weight at any depth.
+    from phongref.native.camera import primary_rays
+    from phongref.native.materials import ShadingTables
+    from phongref.native.shapes import Geometry
+    from phongref.native.whitted import WhittedStats, trace_whitted
+
+    s = parse_scene({
+        "render": {"width": 8, "height": 6, "spp": 1, "integrator": "whitted", "max_depth": 40,
+                   "min_weight": 1e-3},
+        "camera": {"origin": [0.013, 0.11, 1.5], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0]},
+        "materials": {"mirror": {"kr": 1.0}, "glass": {"ior": 1.5, "fresnel": True}},
+        "objects": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 3.0, "material": "mirror"},
+                    {"type": "sphere", "center": [-0.5, 0.0, 0.0], "radius": 0.4, "material": "glass"},
+                    {"type": "sphere", "center": [0.5, 0.0, 0.0], "radius": 0.4, "material": "glass"}],
+    }, "<explode>")
+    stats = WhittedStats()
+    o, d = primary_rays(s.camera, 8, 6, 1)
+    trace_whitted(s, Geometry(s), ShadingTables.from_scene(s), o, d, stats=stats)
+    assert max(stats.rays) <= 48 * 1000 and len(stats.rays) == 41
+
+
+def test_whitted_refuses_the_rasterizer_and_raytree_refuses_baked_meshes(capsys):
+    from phongref.cli import main
+
+    assert main(["render", "whitted_1980", "--renderer", "raster", "-o", "/tmp/never.png"]) == 2
+    assert "ray caster" in capsys.readouterr().err
+    assert main(["raytree", "teapot_flat", "--pixel", "56", "58"]) == 2
+    assert "flat mesh" in capsys.readouterr().err

@@ -160,10 +160,11 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
                                         "maximum next to the +z pole)"),
                       "fail_percent": (1.0, "a bump-mapped sphere: the pixels around its poles differ by "
                                             "more than 1e-5 (measured 0.11 % of them at 128x96, 1 spp)")},
-    "whitted": {"max_rel": (2e-5, "Whitted ray tracing: each reflected or refracted ray's origin and "
+    "whitted": {"max_rel": (5e-5, "Whitted ray tracing: each reflected or refracted ray's origin and "
                                   "direction are rounded to float32 again at every bounce, the renderers' "
                                   "roundings diverging along the path (measured 1.04e-5 of the maximum "
-                                  "through whitted_1980's hollow glass shell)")},
+                                  "through whitted_1980's hollow glass shell, 3.3e-5 through "
+                                  "whitted_refraction's ball at 64x48)")},
     "textured_mesh": {"max_rel": (1e-4, "a textured mesh: Mitsuba interpolates its uvs with float32 "
                                         "barycentrics, and the texture's gradient amplifies their error "
                                         "(measured 1.5e-5 of the maximum on the wood teapot)")},
@@ -184,9 +185,10 @@ PROCEDURAL_TEXELS_PER_CYCLE = 32
 
 
 #: Per unit of the specular exponent n, how much of max_rel (R·V)^n may turn float32 rounding into:
-#: measured 3.4e-4 of the maximum at n = 1425 (tinyraytracer's mirror, ks = 16); at most n = 33 stays
-#: within the default.
-EXPONENT_MAX_REL = 3e-7
+#: measured 3.4e-4 of the maximum at n = 1425 (tinyraytracer's mirror, ks = 16) at 128x96 and 6.3e-4
+#: at 64x48. Applied above EXPONENT_RULE_FROM only.
+EXPONENT_MAX_REL = 6e-7
+EXPONENT_RULE_FROM = 500.0
 
 
 def specular_exponent(scene) -> float:
@@ -275,7 +277,9 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
             if metric not in overrides or value > overrides[metric][0]:  # the loosest applies
                 overrides[metric] = (value, reason)
     exponent = specular_exponent(scene) if scene is not None else 0.0
-    allowed_n = EXPONENT_MAX_REL * exponent
+    # Only very sharp highlights: up to n = 500 the float64 lobe cosine keeps the default (measured
+    # 5e-6 at n = 108), and a looser bound there would hide model errors.
+    allowed_n = EXPONENT_MAX_REL * exponent if exponent > EXPONENT_RULE_FROM else 0.0
     if allowed_n > overrides.get("max_rel", (DEFAULTS["max_rel"].value, ""))[0]:
         why = (f"a specular exponent n = {exponent:g}: (R·V)^n multiplies the float32 rounding of R·V by "
                f"n ({EXPONENT_MAX_REL:g} per unit of n)")

@@ -165,7 +165,8 @@ def _integrator(scene: Scene) -> dict[str, Any]:
         "eye": Point(_t(scene.camera.origin)),
     }
     if scene.render.integrator == "whitted":
-        integ.update({"whitted": True, "max_depth": scene.render.max_depth})
+        integ.update({"whitted": True, "max_depth": scene.render.max_depth,
+                      "min_weight": scene.render.min_weight})
     for i, light in enumerate(scene.lights):
         if isinstance(light, PointLight):
             c1, c2, c3, clamp = light.attenuation.polynomial()

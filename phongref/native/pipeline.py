@@ -120,6 +120,12 @@ def _tiles(width: int, height: int, spp: int) -> list[tuple[slice, slice]]:
 def _rasterizer(scene: Scene, geometry: Geometry, raster: str | None) -> Rasterizer | None:
     if raster is None:
         return None
+    if scene.render.integrator == "whitted":
+        from phongref.errors import PhongrefError
+
+        raise PhongrefError(f"{scene.source}: render.integrator: the scanline rasterizer shades what the eye "
+                            "sees and traces no reflected or refracted rays; render a whitted scene with the "
+                            "ray caster (--renderer native)")
     from phongref.native.raster import Rasterizer
 
     return Rasterizer(scene, geometry, raster)

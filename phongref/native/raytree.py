@@ -60,6 +60,14 @@ def ray_tree(scene: Scene, x: int, y: int) -> RayNode:
     r = scene.render
     if not (0 <= x < r.width and 0 <= y < r.height):
         raise PhongrefError(f"--pixel {x} {y}: outside the {r.width}x{r.height} image")
+    from phongref.scene import MeshObject
+
+    baked = [i for i, o in enumerate(scene.objects) if isinstance(o, MeshObject) and o.shading != "phong"]
+    if baked:
+        mode = scene.objects[baked[0]].shading
+        raise PhongrefError(f"{scene.source}: objects[{baked[0]}].shading: a {mode} mesh takes values "
+                            "evaluated at fixed points, not at the ray's hit; the ray tree follows the "
+                            "Phong-shaded model only (use shading = \"phong\")")
     geometry, tables = Geometry(scene), ShadingTables.from_scene(scene)
     origin, d = primary_rays(scene.camera, r.width, r.height, 1, slice(y, y + 1), slice(x, x + 1))
     o = np.broadcast_to(np.asarray(origin, f32), d.shape).copy()
@@ -94,7 +102,7 @@ def ray_tree(scene: Scene, x: int, y: int) -> RayNode:
         R, wr, T, wt = reflection_weights(hits, d, tables, ior, kr, kt, fresnel)
         for direction, weight, child in ((R, wr, "reflected"), (T, wt, "refracted")):
             cw = w * weight[0]
-            if cw.any():
+            if cw.max() > 0 and cw.max() >= f32(r.min_weight):
                 co = shadow_origins(hits.p, hits.ng, direction)
                 node.children.append(trace(co, direction, cw, child, depth + 1))
         return node
@@ -135,6 +143,8 @@ def draw_tree(node: RayNode, path, title: str = "") -> None:
 
     from phongref.errors import PhongrefError
     from phongref.image import atomic_path
+
+    matplotlib.rcParams["svg.fonttype"] = "none"  # text stays text in an SVG (searchable, selectable)
 
     path = Path(path)
     fmt = path.suffix.lower().lstrip(".")

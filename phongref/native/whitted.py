@@ -19,7 +19,10 @@ depth's buffer; contributions are summed into their camera sample.
   ``spawn_ray``, :func:`~phongref.native.lights.shadow_origins`).
 - Depth: camera rays have depth 0, a hit's children depth + 1. A ray of
   depth greater than ``max_depth`` is not traced: it returns the
-  background, weighted as it would have been.
+  background, weighted as it would have been. A child carrying less than
+  ``min_weight`` (its largest channel) is dropped (Hall and Greenberg's
+  adaptive tree depth), which bounds the live rays per sample by
+  ``1/min_weight`` for surfaces that conserve energy.
 - Labels: the ray-tree path. Each traced node contributes a hash of its
   place in the tree (root 1, reflected child 2c, refracted 2c + 1), the
   object and triangle it hit and the lights it sees; a sample's label is
@@ -47,6 +50,8 @@ __all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "refle
 f32 = np.float32
 #: Labels are sums mod 2²⁴: exact in float32 (Mitsuba's AOVs).
 LABEL_MODULUS = 1 << 24
+#: The most rays one depth of one tile may hold (about 1.5 GiB of ray state).
+MAX_LIVE_RAYS = 16_000_000
 
 
 @dataclass
@@ -185,8 +190,9 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
         R, wr, T, wt = reflection_weights(hits, d[idx], tables, ior, kr, kt, fresnel)
         w_hit = w[idx]
         wr, wt = w_hit * wr, w_hit * wt
-        live_r = wr.any(axis=1)
-        live_t = wt.any(axis=1)
+        # Adaptive tree depth (Hall and Greenberg 1983): a ray carrying less than min_weight is dropped.
+        live_r = (wr.max(axis=1) > 0) & (wr.max(axis=1) >= f32(scene.render.min_weight))
+        live_t = (wt.max(axis=1) > 0) & (wt.max(axis=1) >= f32(scene.render.min_weight))
         children_o, children_d, children_w, children_s, children_p = [], [], [], [], []
         for live, direction, weight, branch in ((live_r, R, wr, 0), (live_t, T, wt, 1)):
             rows = np.flatnonzero(live)
@@ -199,6 +205,13 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
             children_p.append(path[idx[rows]] * np.uint32(2) + np.uint32(branch))
         if not children_d:
             break
+        live = sum(len(c) for c in children_d)
+        if live > MAX_LIVE_RAYS:
+            from phongref.errors import RenderError
+
+            raise RenderError(f"the ray tree grows to {live} rays at depth {depth + 1} ({live / count:.0f} "
+                              f"per camera sample, more than the {MAX_LIVE_RAYS} phongref traces at once): "
+                              "lower render.max_depth, raise render.min_weight, or render fewer samples")
         o, d = np.concatenate(children_o), np.concatenate(children_d)
         w, sample, path = np.concatenate(children_w), np.concatenate(children_s), np.concatenate(children_p)
         if depth + 1 > scene.render.max_depth:  # too deep: they return the background

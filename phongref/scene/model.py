@@ -113,6 +113,9 @@ class RenderSettings:
     shadows: bool = False
     integrator: Literal["local", "whitted"] = "local"
     max_depth: int = 5
+    #: Whitted: a ray carrying less than this (its largest channel) is not traced (Hall and
+    #: Greenberg's adaptive tree depth, 1983): it bounds the live rays per sample by 1/min_weight.
+    min_weight: float = 1e-4
 
     @property
     def strata(self) -> int:
@@ -387,7 +390,8 @@ class Scene:
         current = {k: list(v) if isinstance(v, tuple) else v
                    for k, v in dataclasses.asdict(self.render).items()}
         if current.get("integrator") != "whitted" and "integrator" not in changes:
-            current.pop("max_depth", None)  # only a whitted scene may name it
+            current.pop("max_depth", None)  # only a whitted scene may name them
+            current.pop("min_weight", None)
         merged = current | changes
         from phongref.scene.parse import _parse_render, _Table  # parse builds on this module
 

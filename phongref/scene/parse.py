@@ -230,7 +230,11 @@ def _parse_render(t: _Table) -> RenderSettings:
         shadows=t.boolean("shadows", t.data.get("integrator") == "whitted"),
         integrator=t.string("integrator", RenderSettings.integrator, choices=INTEGRATORS),  # type: ignore[arg-type]
         max_depth=t.integer("max_depth", RenderSettings.max_depth, minimum=0, maximum=MAX_DEPTH),
+        min_weight=t.number("min_weight", RenderSettings.min_weight, maximum=1.0),
     )
+    if t.has("min_weight") and settings.integrator != "whitted":
+        raise t.error("min_weight", "only the whitted integrator traces secondary rays; set "
+                      "integrator = \"whitted\" (or leave min_weight out)")
     if t.has("max_depth") and settings.integrator != "whitted":
         raise t.error("max_depth", "only the whitted integrator traces secondary rays; set "
                       "integrator = \"whitted\" (or leave max_depth out)")
@@ -487,13 +491,16 @@ MAX_IOR = 10.0
 
 
 def _coefficient(t: _Table, key: str) -> RGB:
-    """Whitted's kr or kt: a number or an RGB triple, each in [0, 1]."""
-    value = t.rgb(key, [0.0, 0.0, 0.0])
-    for i, c in enumerate(value):
-        if c > 1.0:
-            raise t.error(key, f"must be in [0, 1] (a share of the reflected or transmitted ray), got "
-                          f"{c:g}" + (f" in component {i}" if len(set(value)) > 1 else ""))
-    return value
+    """Whitted's kr or kt: a number or an RGB triple, each in [0, 1] (no textures)."""
+    raw = t.raw(key, 0.0)
+    if isinstance(raw, dict):
+        raise t.error(key, "textures are not supported here: give a number or an RGB triple in [0, 1]")
+    if isinstance(raw, int | float) and not isinstance(raw, bool):
+        c = _check_number(raw, t, key, 0.0, False, 1.0)
+        return (c, c, c)
+    if not isinstance(raw, list):
+        raise t.error(key, f"must be a number or an array of 3 numbers in [0, 1], got {_type_name(raw)}")
+    return _check_triple(raw, t, key, minimum=0.0, maximum=1.0)
 
 
 def _parse_material(name: str, t: _Table) -> Material:
@@ -526,6 +533,14 @@ def _parse_material(name: str, t: _Table) -> Material:
         raise t.error("normal_map", "a material takes a bump map or a normal map, not both")
     if mat.ior < 1e-3:
         raise t.error("ior", f"must be >= 0.001, got {mat.ior:g}")
+    if mat.fresnel and (any(mat.kr) or any(mat.kt)):
+        warnings.warn(f"{t.source}: {t.key('fresnel')}: fresnel = true replaces kr and kt by F and 1 − F; "
+                      "the kr and kt given are not used", SceneWarning, stacklevel=4)
+    elif max(a + b for a, b in zip(mat.kr, mat.kt, strict=True)) > 1.0:
+        total = max(a + b for a, b in zip(mat.kr, mat.kt, strict=True))
+        warnings.warn(f"{t.source}: {t.key('kt')}: kr + kt = {total:g} > 1: the surface sends on more "
+                      "light than it receives (a mirror corridor of it grows without bound)", SceneWarning,
+                      stacklevel=4)
     t.finish()
     if mat.n < MIN_LENGTH:  # float32 would round it to 0, and x^0 = 1 everywhere
         raise t.error("n", f"must be >= {MIN_LENGTH:g}, got {mat.n:g}")
@@ -722,6 +737,10 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
             raise SceneError(source, f"objects[{i}].material",
                              f"material {obj.material!r} has textures ({', '.join(textured)}), but the mesh "
                              f"{obj.source} has no uvs to look them up with")
+    if render.integrator == "whitted" and depth_cue is not None:
+        raise SceneError(source, "depth_cue", "depth cueing blends each hit's local term towards the fog "
+                         "colour; with the whitted integrator the reflected and refracted light would stay "
+                         "unfogged (wrong): use one or the other")
     if render.integrator == "local":
         used = {o.material for o in objects}
         for name in sorted(used):

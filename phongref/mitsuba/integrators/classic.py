@@ -76,6 +76,7 @@ def define() -> type:
                     self.fatt[emitter] = (c1, c2, c3, bool(props.get(f"fatt_clamp_{emitter}", False)))
             self.whitted = bool(props.get("whitted", False))
             self.max_depth = int(props.get("max_depth", 5))
+            self.min_weight = float(props.get("min_weight", 1e-4))
             self.label_lights = int(props.get("label_lights", -1))
             self.label_meshes = set(filter(None, str(props.get("label_meshes", "")).split(",")))
             self.baked = {mode: set(filter(None, str(props.get(f"{mode}_meshes", "")).split(",")))

@@ -112,7 +112,8 @@ def sample_whitted(integrator, scene, ray, active):
         R, wr, T, wt = _children(integrator, si, bsdf, rays.d, valid, dr, mi)
         parts = []
         for direction, weight, branch in ((R, wr, 0), (T, wt, 1)):
-            keep = dr.compress(dr.any(weight * w > 0))
+            carried = dr.max(weight * w)
+            keep = dr.compress((carried > 0) & (carried >= integrator.min_weight))
             if dr.width(keep) == 0:
                 continue
             size = dr.width(rays.o)
@@ -177,7 +178,7 @@ def _sample_scalar(integrator, scene, ray, active, dr, mi):
         R, wr, T, wt = _children(integrator, si, bsdf, rays.d, valid, dr, mi)
         for direction, weight, branch in ((T, wt, 1), (R, wr, 0)):
             child = w * weight
-            if dr.any(child > 0):
+            if dr.max(child) > 0 and dr.max(child) >= integrator.min_weight:
                 stack.append((_spawn(si.p, si.n, direction, mi, dr), child, path * 2 + branch, depth + 1))
     aovs = []
     if labels:

@@ -27,9 +27,9 @@ def max_rel_error(a, b):
     return float(np.abs(a - b).max() / max(float(a.max()), 1e-12))
 
 
-# Whitted setups in scalar_rgb at full size: its float32 code paths (no FMA) diverge from llvm's and
-# the native ones along deep glass paths, giving 3-11 label flips where the limits allow 2-5 (measured);
-# test_whitted.py checks scalar Whitted at 16×12. An open gap (the flip limits are the local model's).
+# Whitted setups in scalar_rgb at full size: 3-11 samples whose ray-tree labels differ away from
+# any edge of the native labels (flips_off_edge; llvm has none, 16x12 scalar passes in test_whitted.py).
+# Not explained yet: an open gap, measured, listed in the closing note.
 _SCALAR_WHITTED = {n for n in setups.names() if n.startswith("whitted_")}
 
 
@@ -40,8 +40,8 @@ def test_native_equals_mitsuba(name, variant, spp):
     from phongref.mitsuba import render_mitsuba
 
     if name in _SCALAR_WHITTED and variant == "scalar_rgb":
-        pytest.xfail("scalar_rgb Whitted: more label flips than the local model's limits (measured 3-11 "
-                     "against 2-5); test_whitted.py checks it at 16×12")
+        pytest.xfail("scalar_rgb Whitted: 3-11 ray-tree label flips off the native labels' edges (llvm has "
+                     "none; not explained yet); test_whitted.py checks scalar at 16×12")
 
     scene = setups.load(name).with_render(spp=spp)  # the setups' own 128×96 or 128×128
     native = render(scene)

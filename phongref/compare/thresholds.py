@@ -160,7 +160,9 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
                                         "maximum next to the +z pole)"),
                       "fail_percent": (1.0, "a bump-mapped sphere: the pixels around its poles differ by "
                                             "more than 1e-5 (measured 0.11 % of them at 128x96, 1 spp)")},
-    "whitted": {"max_rel": (5e-5, "Whitted ray tracing: each reflected or refracted ray's origin and "
+    "whitted": {"fail_percent": (1.0, "Whitted ray tracing: the pixels of label flips (up to 0.22 % of the "
+                                      "samples through glass) pass idiff's 1e-5 fail level"),
+                "max_rel": (5e-5, "Whitted ray tracing: each reflected or refracted ray's origin and "
                                   "direction are rounded to float32 again at every bounce, the renderers' "
                                   "roundings diverging along the path (measured 1.04e-5 of the maximum "
                                   "through whitted_1980's hollow glass shell, 3.3e-5 through "
@@ -254,8 +256,23 @@ LABEL_CHECKS: dict[str, Threshold] = {t.metric: t for t in (
 )}
 
 
-def edge_flip_threshold(samples: int) -> Threshold:
-    """At most ``EDGE_FLIP_SHARE`` of ``samples`` (rounded up: one flip is always allowed)."""
+#: A Whitted sample's label is its whole ray tree: every node's silhouettes, shadow edges, triangle
+#: and cell edges are its boundaries, seen through glass and mirrors, so far more samples lie within
+#: rounding of one. Measured: 5 of 3 072 (0.16 %) for a glass teapot at 64x48, 27 of 12 288 (0.22 %)
+#: at 128x96, 11 of 49 152 for tinyraytracer in scalar_rgb.
+WHITTED_EDGE_FLIP_SHARE = 5e-3
+
+
+def edge_flip_threshold(samples: int, whitted: bool = False) -> Threshold:
+    """At most ``EDGE_FLIP_SHARE`` of ``samples`` (rounded up: one flip is always allowed);
+    :data:`WHITTED_EDGE_FLIP_SHARE` for a Whitted render."""
+    if whitted:
+        allowed = max(1, math.ceil(WHITTED_EDGE_FLIP_SHARE * samples))
+        return Threshold("edge_flips", "<=", allowed,
+                         f"a Whitted sample's label is its ray tree, whose every node has silhouettes, "
+                         f"shadow, triangle and cell edges, seen through glass and mirrors: at most "
+                         f"{WHITTED_EDGE_FLIP_SHARE:g} of the {samples} samples (measured up to 0.22 % for a "
+                         f"glass teapot)")
     allowed = max(1, math.ceil(EDGE_FLIP_SHARE * samples))
     return Threshold("edge_flips", "<=", allowed,
                      f"samples within float32 rounding of a silhouette or a shadow boundary fall either "
@@ -314,7 +331,8 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
             t = Threshold(metric, t.op, value, f"{reason} (override; default {format_number(t.value)})")
         out.append(t)
     if samples is not None:
-        out.append(edge_flip_threshold(samples))
+        out.append(edge_flip_threshold(samples, "whitted" in scene_traits(scene) if scene is not None
+                                       else False))
         out.extend(LABEL_CHECKS.values())
     return out
 

@@ -51,6 +51,15 @@ def main() -> int:
             cells.append(f"{c.tests:.4g} ({time.perf_counter() - t0:.3f} s)")
         print(f"| {n} | {len(f)} | " + " | ".join(cells) + " |")
 
+    from phongref.report.whitted import tests_by_kind
+
+    print("\nA cloud of glass icosahedra, Whitted-traced to depth 4 (32×24 camera rays): tests per ray "
+          "by kind")
+    print("| objects | kind | rays | brute force | box culling | BVH |")
+    print("|---:|---|---:|---:|---:|---:|")
+    for r in tests_by_kind():
+        print(f"| {r.objects} | {r.kind} | {r.rays} | {r.brute_force:.4g} | {r.culling:.4g} | {r.bvh:.4g} |")
+
     spent = {"t": 0.0}
 
     def timed(method):

@@ -307,3 +307,13 @@ def test_whitted_refuses_the_rasterizer_and_raytree_refuses_baked_meshes(capsys)
     assert "ray caster" in capsys.readouterr().err
     assert main(["raytree", "teapot_flat", "--pixel", "56", "58"]) == 2
     assert "flat mesh" in capsys.readouterr().err
+
+
+def test_tests_by_kind_count_every_traced_ray():
+    from phongref.report.whitted import tests_by_kind
+
+    rows = tests_by_kind((25,), (16, 12))
+    kinds = {r.kind: r for r in rows}
+    assert set(kinds) == {"camera", "reflected", "refracted"} and kinds["camera"].rays == 16 * 12
+    for r in rows:
+        assert r.brute_force == 25 * 20 and r.bvh < r.brute_force and r.culling < r.brute_force

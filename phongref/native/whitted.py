@@ -63,6 +63,10 @@ class WhittedStats:
     trace_seconds: list[float] = field(default_factory=list)
     tests: list[int] = field(default_factory=list)
     shadow_tests: list[int] = field(default_factory=list)
+    #: With ``keep_rays``, every traced ray by kind: (kind, origins, directions), kind "camera",
+    #: "reflected" or "refracted".
+    keep_rays: bool = False
+    ray_log: list = field(default_factory=list)
 
 
 def node_hash(path: np.ndarray, obj: np.ndarray, prim: np.ndarray, lights: np.ndarray) -> np.ndarray:
@@ -152,6 +156,14 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
             break
         t0 = time.perf_counter()
         idx, hits = geometry.trace(o, d, want_uv=tables.needs_uv)
+        if stats is not None and stats.keep_rays:
+            oo = np.broadcast_to(o, d.shape)
+            if depth == 0:
+                stats.ray_log.append(("camera", np.array(oo), np.array(d)))
+            else:
+                refracted = (path & np.uint32(1)).astype(bool)
+                for kind, rows in (("reflected", ~refracted), ("refracted", refracted)):
+                    stats.ray_log.append((kind, np.array(oo[rows]), np.array(d[rows])))
         if stats is not None:
             stats.rays.append(int(sample.size))
             stats.hits.append(int(idx.size))

@@ -10,6 +10,7 @@ checkerboard.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +20,8 @@ from phongref.image import atomic_path, to_display
 from phongref.scene import Scene
 
 __all__ = ["SETUP", "PIXEL", "WhittedStudy", "whitted_study", "depth_strip_png", "depth_plot_png",
-           "OBJECT_COUNTS", "AccelerationRow", "icosahedra", "acceleration_study", "acceleration_plot_png"]
+           "OBJECT_COUNTS", "AccelerationRow", "icosahedra", "acceleration_study", "acceleration_plot_png",
+           "KindRow", "tests_by_kind"]
 
 #: The figure's scene, and the pixel (at 128 × 96) whose tree it prints: inside the hollow glass ball.
 SETUP = "whitted_1980"
@@ -39,6 +41,7 @@ class WhittedStudy:
     tree: str
     sum_error: float  # max |Σ depth images − render| over the render's maximum
     acceleration: list | None = None  # AccelerationRow per object count
+    by_kind: list | None = None  # KindRow per object count and kind of ray
 
 
 def whitted_study(scene: Scene, pixel: tuple[int, int]) -> WhittedStudy:
@@ -55,7 +58,7 @@ def whitted_study(scene: Scene, pixel: tuple[int, int]) -> WhittedStudy:
     tree = format_tree(ray_tree(scene, x, y))
     err = float(np.abs(images.sum(axis=0) - full).max() / max(float(full.max()), 1e-30))
     return WhittedStudy(images, stats.rays, stats.hits, stats.tests, stats.shadow_tests, (x, y), tree, err,
-                        acceleration_study())
+                        acceleration_study(), tests_by_kind((25, 625)))
 
 
 def depth_strip_png(path: Path, study: WhittedStudy, encoding: str = "srgb") -> None:
@@ -171,3 +174,57 @@ def acceleration_plot_png(path: Path, rows: list[AccelerationRow]) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
     plt.close(fig)
+
+
+@dataclass(frozen=True)
+class KindRow:
+    """Tests per ray of one kind of ray in a glass cloud, by method."""
+
+    objects: int
+    kind: str
+    rays: int
+    brute_force: float
+    culling: float
+    bvh: float
+
+
+def tests_by_kind(counts=(25, 625, 5000), size: tuple[int, int] = (32, 24)) -> list[KindRow]:
+    """Whitted-render a cloud of glass icosahedra (one mesh, Fresnel) and count, for its camera,
+    reflected and refracted rays separately, the tests of each method (:mod:`phongref.native.accel`)."""
+    from phongref import parse_scene
+    from phongref.native.accel import brute_force, bvh_traversal, object_culling
+    from phongref.native.camera import primary_rays
+    from phongref.native.materials import ShadingTables
+    from phongref.native.shapes import Geometry
+    from phongref.native.whitted import WhittedStats, trace_whitted
+    from phongref.scene import MeshObject
+
+    rows = []
+    for n in counts:
+        v, f, obj = icosahedra(n)
+        scene = parse_scene({
+            "render": {"width": size[0], "height": size[1], "integrator": "whitted", "max_depth": 4,
+                       "shadows": False},
+            "camera": {"origin": [0.0, 0.0, 10.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0],
+                       "fov": 45.0},
+            "materials": {"glass": {"ior": 1.5, "fresnel": True}},
+            "objects": [{"type": "sphere", "center": [0.0, 0.0, -50.0], "radius": 1.0, "material": "glass"}],
+        }, "<glass cloud>")
+        normals = np.zeros_like(v)
+        np.add.at(normals, f, np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])[:, None, :])
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        mesh = MeshObject(vertices=v, faces=f, normals=normals.astype(np.float32), uvs=None, material="glass")
+        scene = dataclasses.replace(scene, objects=(mesh,))
+        stats = WhittedStats(keep_rays=True)
+        o, d = primary_rays(scene.camera, size[0], size[1], 1)
+        trace_whitted(scene, Geometry(scene), ShadingTables.from_scene(scene), o, d, stats=stats)
+        for kind in ("camera", "reflected", "refracted"):
+            parts = [(oo, dd) for k, oo, dd in stats.ray_log if k == kind and len(dd)]
+            if not parts:
+                continue
+            oo = np.concatenate([p[0] for p in parts])
+            dd = np.concatenate([p[1] for p in parts])
+            b, c = brute_force(v, f, oo, dd), object_culling(v, f, obj, oo, dd)
+            rows.append(KindRow(n, kind, len(dd), b.tests, c.tests, bvh_traversal(v, f, oo, dd).tests))
+    return rows
+

@@ -27,21 +27,12 @@ def max_rel_error(a, b):
     return float(np.abs(a - b).max() / max(float(a.max()), 1e-12))
 
 
-# Whitted setups in scalar_rgb at full size: 3-11 samples whose ray-tree labels differ away from
-# any edge of the native labels (flips_off_edge; llvm has none, 16x12 scalar passes in test_whitted.py).
-# Not explained yet: an open gap, measured, listed in the closing note.
-_SCALAR_WHITTED = {n for n in setups.names() if n.startswith("whitted_")}
-
-
 @pytest.mark.parametrize("spp", [1, 4])
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("name", setups.names())
 def test_native_equals_mitsuba(name, variant, spp):
     from phongref.mitsuba import render_mitsuba
 
-    if name in _SCALAR_WHITTED and variant == "scalar_rgb":
-        pytest.xfail("scalar_rgb Whitted: 3-11 ray-tree label flips off the native labels' edges (llvm has "
-                     "none; not explained yet); test_whitted.py checks scalar at 16×12")
 
     scene = setups.load(name).with_render(spp=spp)  # the setups' own 128×96 or 128×128
     native = render(scene)

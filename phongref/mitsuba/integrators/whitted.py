@@ -28,7 +28,20 @@ _RAY_EPSILON = 1500 * 2.0 ** -24  # Mitsuba's math::RayEpsilon<float>
 
 
 def _node_hash(dr, mi, path, obj, prim, bits):
-    """The native node_hash in drjit's UInt32 (wrapping) arithmetic."""
+    """The native node_hash in drjit's UInt32 (wrapping) arithmetic.
+
+    In scalar variants ``mi.UInt32`` is a Python int, which does not wrap:
+    each product is masked to 32 bits there, or ``h >> 15`` would bring the
+    high bits down into the label.
+    """
+    if not dr.is_jit_v(mi.Float):
+        m = 0xFFFFFFFF
+        h = (int(path) * 0x9E3779B1) & m
+        h ^= ((int(obj) + 1) * 0x85EBCA77) & m
+        h ^= ((int(prim) + 1) * 0xC2B2AE3D) & m
+        h ^= (int(bits) * 0x27D4EB2F) & m
+        h ^= h >> 15
+        return h % _LABEL_MODULUS
     U = mi.UInt32
     h = U(path) * U(0x9E3779B1)
     h ^= U(mi.Int32(obj) + 1) * U(0x85EBCA77)

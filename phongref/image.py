@@ -23,7 +23,7 @@ from phongref.errors import PhongrefError
 from phongref.memory import png_write_bytes, require_memory
 
 __all__ = ["to_display", "write_exr", "read_exr", "write_png", "write_image", "atomic_path",
-           "current_umask", "ENCODINGS"]
+           "current_umask", "ENCODINGS", "pyplot", "save_figure"]
 
 #: Display encodings: sRGB (the default), or the clamped linear values as
 #: Foley's figures show them.
@@ -176,3 +176,21 @@ def write_image(path: str | Path, image: np.ndarray, encoding: str = "srgb") -> 
         write_png(path, image, encoding)
     else:
         raise PhongrefError(f"{path}: unsupported image type {suffix or '(none)'}; use .png or .exr")
+
+
+def pyplot():
+    """matplotlib's pyplot on the Agg backend (files only, never a window), imported on first use."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | Path, fmt: str = "png", dpi: int = 100, **savefig) -> None:
+    """Write a matplotlib figure atomically (:func:`atomic_path`) and close it."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=dpi, **savefig)
+    pyplot().close(fig)
+

@@ -131,14 +131,13 @@ def test_fresnel_weights_sum_to_one():
 
     s = base([BALLS[0]], {"a": {"kd": 0.0, "ior": 1.5, "fresnel": True}, "b": {"kd": 0.5}})
     from phongref.native.camera import primary_rays
-    from phongref.native.materials import ShadingTables
     from phongref.native.shapes import Geometry
 
-    g, tables = Geometry(s), ShadingTables.from_scene(s)
+    g = Geometry(s)
     o, d = primary_rays(s.camera, 48, 36, 1)
     idx, hits = g.trace(o, d)
     mats = list(s.materials.values())
-    _, wr, _, wt = reflection_weights(hits, d[idx], tables, np.array([m.ior for m in mats]),
+    _, wr, _, wt = reflection_weights(hits, d[idx], np.array([m.ior for m in mats]),
                                       np.zeros((2, 3)), np.zeros((2, 3)), np.array([m.fresnel for m in mats]))
     np.testing.assert_allclose(wr + wt, 1.0, atol=1e-6)
     assert wr.min() > 0.035 and wr.max() < 1.0  # F ≥ 0.04 at normal incidence, more at grazing

@@ -267,18 +267,17 @@ def edge_flip_threshold(samples: int, whitted: bool = False) -> Threshold:
     """At most ``EDGE_FLIP_SHARE`` of ``samples`` (rounded up: one flip is always allowed);
     :data:`WHITTED_EDGE_FLIP_SHARE` for a Whitted render."""
     if whitted:
-        allowed = max(1, math.ceil(WHITTED_EDGE_FLIP_SHARE * samples))
-        return Threshold("edge_flips", "<=", allowed,
-                         f"a Whitted sample's label is its ray tree, whose every node has silhouettes, "
-                         f"shadow, triangle and cell edges, seen through glass and mirrors: at most "
-                         f"{WHITTED_EDGE_FLIP_SHARE:g} of the {samples} samples (measured up to 0.22 % for a "
-                         f"glass teapot)")
-    allowed = max(1, math.ceil(EDGE_FLIP_SHARE * samples))
-    return Threshold("edge_flips", "<=", allowed,
-                     f"samples within float32 rounding of a silhouette or a shadow boundary fall either "
-                     f"way in two correct renderers; they must be rare: at most {EDGE_FLIP_SHARE:g} of "
-                     f"the {samples} samples, rounded up (measured: 1 in 53 253 for emissive at 97x61, "
-                     f"9 spp)")
+        share, why = WHITTED_EDGE_FLIP_SHARE, (
+            "a Whitted sample's label is its ray tree, whose every node has silhouettes, shadow, triangle "
+            "and cell edges, seen through glass and mirrors: at most {share:g} of the {samples} samples "
+            "(measured up to 0.22 % for a glass teapot)")
+    else:
+        share, why = EDGE_FLIP_SHARE, (
+            "samples within float32 rounding of a silhouette or a shadow boundary fall either way in two "
+            "correct renderers; they must be rare: at most {share:g} of the {samples} samples, rounded up "
+            "(measured: 1 in 53 253 for emissive at 97x61, 9 spp)")
+    allowed = max(1, math.ceil(share * samples))
+    return Threshold("edge_flips", "<=", allowed, why.format(share=share, samples=samples))
 
 
 def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Threshold]:

@@ -39,7 +39,7 @@ import numpy as np
 from phongref import models
 from phongref.errors import PhongrefError
 
-__all__ = ["BakeError", "BakeWarning", "BakeResult", "bake_normal_map", "uv_coverage", "uv_tangents",
+__all__ = ["BakeError", "BakeWarning", "BakeResult", "bake_normal_map", "uv_coverage",
            "write_normal_map", "MAX_BAKE_SIZE"]
 
 #: The largest map phongref bakes, per side.
@@ -94,32 +94,6 @@ class BakeResult:
         return (f"{w}x{h} texels, {covered / (w * h):.1%} covered by the low-poly uvs, "
                 f"{int(self.hit.sum()) / max(covered, 1):.1%} of those found the high-poly surface "
                 f"(cage {self.cage:g}, max distance {self.max_distance:g})")
-
-
-def uv_tangents(vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each triangle's ``(dp_du, dp_dv)`` from its uvs, float64 ``(F, 3)``, as Mitsuba 3.9.1 forms them.
-
-    With ``dp0 = p1 − p0``, ``dp1 = p2 − p0``, ``duv0 = uv1 − uv0``,
-    ``duv1 = uv2 − uv0`` and ``det = duv0.x·duv1.y − duv0.y·duv1.x``:
-    ``dp_du = (duv1.y·dp0 − duv0.y·dp1)/det``, ``dp_dv = (duv0.x·dp1 −
-    duv1.x·dp0)/det``; a triangle whose uvs are degenerate (det = 0) takes
-    :func:`~phongref.models.coordinate_system` of its face normal. Constant
-    over each triangle (Mitsuba 3.9.1 has no per-vertex tangents).
-    """
-    v = np.asarray(vertices, np.float32).astype(np.float64)[faces]
-    uv = np.asarray(uvs, np.float32).astype(np.float64)[faces]
-    dp0, dp1 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
-    duv0, duv1 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
-    det = duv0[:, 0] * duv1[:, 1] - duv0[:, 1] * duv1[:, 0]
-    ok = (det != 0)[:, None]
-    inv = 1.0 / np.where(det != 0, det, 1.0)[:, None]
-    cross = np.cross(dp0, dp1)
-    length = np.linalg.norm(cross, axis=1, keepdims=True)
-    ng = cross / np.where(length > 0, length, 1.0)
-    fs, ft = models.coordinate_system(ng)
-    dp_du = np.where(ok, (duv1[:, 1:2] * dp0 - duv0[:, 1:2] * dp1) * inv, fs)
-    dp_dv = np.where(ok, (duv0[:, 0:1] * dp1 - duv1[:, 0:1] * dp0) * inv, ft)
-    return dp_du, dp_dv
 
 
 @numba.njit(cache=True, nogil=True)
@@ -250,6 +224,8 @@ def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int]
     lo_n = np.asarray(low.normals, np.float32).astype(np.float64)
     N = np.einsum("nk,nkc->nc", w, lo_n[corners])
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    from phongref.native.shapes import uv_tangents
+
     dp_du, _ = uv_tangents(low.vertices, low.faces, low.uvs)
     s, t = models.tangent_frame(N, dp_du[face])
 

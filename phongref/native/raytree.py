@@ -20,7 +20,7 @@ from phongref.native.lights import shadow_origins
 from phongref.native.materials import ShadingTables
 from phongref.native.shading import shade
 from phongref.native.shapes import Geometry
-from phongref.native.whitted import reflection_weights
+from phongref.native.whitted import optics, reflection_weights
 from phongref.scene import Scene
 
 __all__ = ["RayNode", "ray_tree", "format_tree", "draw_tree"]
@@ -71,11 +71,7 @@ def ray_tree(scene: Scene, x: int, y: int) -> RayNode:
     geometry, tables = Geometry(scene), ShadingTables.from_scene(scene)
     origin, d = primary_rays(scene.camera, r.width, r.height, 1, slice(y, y + 1), slice(x, x + 1))
     o = np.broadcast_to(np.asarray(origin, f32), d.shape).copy()
-    mats = list(scene.materials.values())
-    kr = np.array([m.kr for m in mats], np.float64)
-    kt = np.array([m.kt for m in mats], np.float64)
-    ior = np.array([m.ior for m in mats], np.float64)
-    fresnel = np.array([m.fresnel for m in mats], bool)
+    ior, kr, kt, fresnel = optics(scene)
     whitted = r.integrator == "whitted"
 
     def trace(o, d, w, kind, depth) -> RayNode:
@@ -99,7 +95,7 @@ def ray_tree(scene: Scene, x: int, y: int) -> RayNode:
             node.shadows.append(f"light {j}: {'seen' if seen[0, j] else 'blocked or behind'}")
         if not whitted:
             return node
-        R, wr, T, wt = reflection_weights(hits, d, tables, ior, kr, kt, fresnel)
+        R, wr, T, wt = reflection_weights(hits, d, ior, kr, kt, fresnel)
         for direction, weight, child in ((R, wr, "reflected"), (T, wt, "refracted")):
             cw = w * weight[0]
             if cw.max() > 0 and cw.max() >= f32(r.min_weight):
@@ -138,12 +134,10 @@ def draw_tree(node: RayNode, path, title: str = "") -> None:
 
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from phongref.errors import PhongrefError
-    from phongref.image import atomic_path
+    from phongref.image import pyplot, save_figure
 
+    plt = pyplot()
     matplotlib.rcParams["svg.fonttype"] = "none"  # text stays text in an SVG (searchable, selectable)
 
     path = Path(path)
@@ -189,6 +183,4 @@ def draw_tree(node: RayNode, path, title: str = "") -> None:
     if title:
         ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, fmt=fmt, dpi=110)

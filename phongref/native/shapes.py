@@ -22,7 +22,8 @@ from phongref.models import dot
 from phongref.native.hits import Hits
 from phongref.scene import MeshObject, Object, Rectangle, Scene, Sphere
 
-__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_outer", "vec_take"]
+__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_outer", "vec_take",
+           "uv_tangents"]
 
 _NO_HIT = np.float32(np.inf)
 f32 = np.float32
@@ -84,6 +85,32 @@ def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray
     return np.where(hit, t, _NO_HIT).astype(f32, copy=False), x, y
 
 
+def uv_tangents(vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each triangle's ``(dp_du, dp_dv)`` from its uvs, float64 ``(F, 3)``, as Mitsuba 3.9.1 forms them.
+
+    With ``dp0 = p1 − p0``, ``dp1 = p2 − p0``, ``duv0 = uv1 − uv0``,
+    ``duv1 = uv2 − uv0`` and ``det = duv0.x·duv1.y − duv0.y·duv1.x``:
+    ``dp_du = (duv1.y·dp0 − duv0.y·dp1)/det``, ``dp_dv = (duv0.x·dp1 −
+    duv1.x·dp0)/det``; a triangle whose uvs are degenerate (det = 0) takes
+    :func:`~phongref.models.coordinate_system` of its face normal. Constant
+    over each triangle (Mitsuba 3.9.1 has no per-vertex tangents).
+    """
+    v = np.asarray(vertices, np.float32).astype(np.float64)[faces]
+    uv = np.asarray(uvs, np.float32).astype(np.float64)[faces]
+    dp0, dp1 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+    duv0, duv1 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    det = duv0[:, 0] * duv1[:, 1] - duv0[:, 1] * duv1[:, 0]
+    ok = (det != 0)[:, None]
+    inv = 1.0 / np.where(det != 0, det, 1.0)[:, None]
+    cross = np.cross(dp0, dp1)
+    length = np.linalg.norm(cross, axis=1, keepdims=True)
+    ng = cross / np.where(length > 0, length, 1.0)
+    fs, ft = models.coordinate_system(ng)
+    dp_du = np.where(ok, (duv1[:, 1:2] * dp0 - duv0[:, 1:2] * dp1) * inv, fs)
+    dp_dv = np.where(ok, (duv0[:, 0:1] * dp1 - duv1[:, 0:1] * dp0) * inv, ft)
+    return dp_du, dp_dv
+
+
 @dataclass(frozen=True)
 class _MeshPrep:
     """A mesh ready for ray casting: its BVH, face normals and vertex normals."""
@@ -109,9 +136,7 @@ class _MeshPrep:
 
     @functools.cached_property
     def face_tangents(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each triangle's ``(dp_du, dp_dv)`` from its uvs (:func:`phongref.native.bake.uv_tangents`)."""
-        from phongref.native.bake import uv_tangents
-
+        """Each triangle's ``(dp_du, dp_dv)`` from its uvs (:func:`uv_tangents`)."""
         return uv_tangents(self.vertices, self.faces, self.uvs)
 
     def shading_normals(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:

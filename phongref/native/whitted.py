@@ -44,7 +44,7 @@ from phongref.native.shading import shade
 from phongref.native.shapes import Geometry
 from phongref.scene import Scene
 
-__all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights",
+__all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights", "optics",
            "render_by_depth"]
 
 f32 = np.float32
@@ -88,8 +88,15 @@ def node_hash(path: np.ndarray, obj: np.ndarray, prim: np.ndarray, lights: np.nd
     return h % u(LABEL_MODULUS)
 
 
-def reflection_weights(hits: Hits, d: np.ndarray, tables: ShadingTables, ior: np.ndarray, kr: np.ndarray,
-                       kt: np.ndarray, fresnel: np.ndarray):
+def optics(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per material: ``ior``, ``kr``, ``kt`` (float64, the last two ``(M, 3)``) and ``fresnel`` (bool)."""
+    mats = list(scene.materials.values())
+    return (np.array([m.ior for m in mats], np.float64), np.array([m.kr for m in mats], np.float64),
+            np.array([m.kt for m in mats], np.float64), np.array([m.fresnel for m in mats], bool))
+
+
+def reflection_weights(hits: Hits, d: np.ndarray, ior: np.ndarray, kr: np.ndarray, kt: np.ndarray,
+                       fresnel: np.ndarray):
     """The children of each hit: reflected and refracted directions and their weights.
 
     Returns ``R, wr, T, wt`` (``wr``, ``wt`` ``(N, 3)`` float32: the
@@ -134,11 +141,7 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     import time
 
     count = d.shape[0]
-    mats = list(scene.materials.values())
-    kr = np.array([m.kr for m in mats], np.float64)
-    kt = np.array([m.kt for m in mats], np.float64)
-    ior = np.array([m.ior for m in mats], np.float64)
-    fresnel = np.array([m.fresnel for m in mats], bool)
+    ior, kr, kt, fresnel = optics(scene)
     background = np.asarray(scene.render.background, f32)
     from phongref.native.pipeline import prim_labels
 
@@ -199,7 +202,7 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
         if not idx.size:
             break
         # The children of the hits that reflect or transmit.
-        R, wr, T, wt = reflection_weights(hits, d[idx], tables, ior, kr, kt, fresnel)
+        R, wr, T, wt = reflection_weights(hits, d[idx], ior, kr, kt, fresnel)
         w_hit = w[idx]
         wr, wt = w_hit * wr, w_hit * wt
         # Adaptive tree depth (Hall and Greenberg 1983): a ray carrying less than min_weight is dropped.

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from phongref.image import atomic_path, to_display
+from phongref.image import pyplot, save_figure, to_display
 from phongref.scene import Scene
 
 __all__ = ["SETUPS", "LABELS", "OUTLINE_PIXELS", "RegionError", "BakingStudy", "baking_scenes",
@@ -95,10 +95,7 @@ def baking_study(high: np.ndarray, mapped: np.ndarray, low: np.ndarray) -> Bakin
 
 def error_map_png(path: Path, high: np.ndarray, mapped: np.ndarray, low: np.ndarray) -> None:
     """``|high − mapped|`` and ``|high − low|`` side by side (one colour scale), the outline band drawn."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     band = _outline_band(high, mapped) | _outline_band(high, low)
     d_map = np.abs(high - mapped).max(axis=-1)
@@ -116,6 +113,4 @@ def error_map_png(path: Path, high: np.ndarray, mapped: np.ndarray, low: np.ndar
     fig.colorbar(im, ax=axes[1:], shrink=0.8, label="max over RGB (linear)")
     fig.suptitle(f"Where the baked map differs from the high-poly mesh (cyan: within {OUTLINE_PIXELS} px of "
                  "an outline)", fontsize=9)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from phongref.compare import Comparison, compare_setup  # noqa: E402
 from phongref.errors import PhongrefError  # noqa: E402
-from phongref.image import atomic_path, to_display, write_png  # noqa: E402
+from phongref.image import save_figure, to_display, write_png  # noqa: E402
 from phongref.scene import Scene, parse_scene  # noqa: E402
 
 __all__ = ["FIGURES", "SETUP_NOTE", "Sphere", "Figure", "figure_spheres", "render_figure",
@@ -191,9 +191,7 @@ def composite_png(path: Path, figure: Figure, which: str, encoding: str) -> None
     title = textwrap.fill(figure.title, width=max(30, 16 * cols))  # the figure's width, in characters
     fig.suptitle(f"{title}\n({which})", color="white", fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100, facecolor="black")
-    plt.close(fig)
+    save_figure(fig, path, facecolor="black")
 
 
 def write_figure_files(out: Path, figure: Figure, encoding: str) -> dict:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from phongref import setups
-from phongref.image import atomic_path, write_png
+from phongref.image import pyplot, save_figure, write_png
 from phongref.scene import PointLight, Scene, Sphere
 from phongref.transforms import rotate
 
@@ -494,10 +494,7 @@ DEMOS: dict[str, Callable[[], Demo]] = {
 
 
 def _plot_png(path: Path, demo: Demo) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(demo.plot_axes, 1, figsize=(6.4, 2.6 * demo.plot_axes + 0.6), squeeze=False,
                              sharex=True)
@@ -506,9 +503,7 @@ def _plot_png(path: Path, demo: Demo) -> None:
         ax.grid(True, linewidth=0.3)
     fig.suptitle(demo.title, fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def build_problems(out: Path, keys: list[str] | None = None,

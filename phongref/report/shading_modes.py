@@ -27,7 +27,7 @@ else:  # pragma: no cover
 import numpy as np
 
 from phongref import setups
-from phongref.image import atomic_path
+from phongref.image import pyplot, save_figure
 from phongref.scene import Scene, parse_scene
 
 __all__ = ["MODES", "GRID", "STUDY", "StudyPoint", "sphere_scene", "error_study", "fitted_slope",
@@ -117,10 +117,7 @@ def fitted_slope(points: list[StudyPoint], mode: str, finest: int = 4) -> float:
 
 def error_plot_png(path: Path, points: list[StudyPoint]) -> None:
     """Log-log plot of each mode's error against the triangle count, with 1/N and 1/√N guides."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     n = np.array([p.triangles for p in points], dtype=float)
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
@@ -136,6 +133,4 @@ def error_plot_png(path: Path, points: list[StudyPoint]) -> None:
     ax.grid(True, which="both", linewidth=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)

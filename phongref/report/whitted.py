@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from phongref.image import atomic_path, to_display
+from phongref.image import pyplot, save_figure, to_display
 from phongref.scene import Scene
 
 __all__ = ["SETUP", "PIXEL", "WhittedStudy", "whitted_study", "depth_strip_png", "depth_plot_png",
@@ -63,10 +63,7 @@ def whitted_study(scene: Scene, pixel: tuple[int, int]) -> WhittedStudy:
 
 def depth_strip_png(path: Path, study: WhittedStudy, encoding: str = "srgb") -> None:
     """The depth images side by side, each scaled to the whole render's range (sRGB display)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     n = len(study.images)
     fig, axes = plt.subplots(1, n, figsize=(2.0 * n, 1.9), facecolor="black", squeeze=False)
@@ -76,17 +73,12 @@ def depth_strip_png(path: Path, study: WhittedStudy, encoding: str = "srgb") -> 
         label = f"depth {k}" if k < n - 1 else "beyond max_depth"
         ax.set_title(label, color="white", fontsize=8)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100, facecolor="black")
-    plt.close(fig)
+    save_figure(fig, path, facecolor="black")
 
 
 def depth_plot_png(path: Path, study: WhittedStudy) -> None:
     """Live rays, hits and ray–object tests per depth (log scale)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     depth = np.arange(len(study.rays))
     fig, ax = plt.subplots(figsize=(5.5, 3.2))
@@ -100,9 +92,7 @@ def depth_plot_png(path: Path, study: WhittedStudy) -> None:
     ax.legend(fontsize=7)
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 #: Object counts of the acceleration study: icosahedra of 20 triangles, 20 to 100 000 triangles.
@@ -156,10 +146,7 @@ def acceleration_study(counts=OBJECT_COUNTS, rays: tuple[int, int] = (32, 24)) -
 def acceleration_plot_png(path: Path, rows: list[AccelerationRow]) -> None:
     """Tests per ray against the triangle count, log-log: brute force and culling grow linearly,
     the BVH like log n."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     n = [r.triangles for r in rows]
     fig, ax = plt.subplots(figsize=(5.5, 3.4))
@@ -171,9 +158,7 @@ def acceleration_plot_png(path: Path, rows: list[AccelerationRow]) -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
+import tomllib
 
 from phongref import SceneError, models, parse_scene, setups
 from phongref.compare import compare_samples
@@ -159,6 +160,93 @@ def test_whitted_in_mitsubas_scalar_variant():
     s = setups.load("whitted_1980").with_render(width=16, height=12, spp=1)
     c = compare_samples("w", render_samples(s), render_mitsuba_samples(s, variant="scalar_rgb"), scene=s)
     assert c.passed, [x.describe() for x in c.failures]
+
+
+GLASS_TEAPOT = """
+[render]
+width = 96
+height = 72
+spp = 1
+integrator = "whitted"
+max_depth = 8
+[camera]
+origin = [0.0, 2.2, 6.0]
+target = [0.0, 0.4, 0.0]
+up = [0.0, 1.0, 0.0]
+fov = 40.0
+[[lights]]
+type = "point"
+position = [-3.0, 5.0, 4.0]
+intensity = [1.0, 1.0, 0.95]
+[materials.glass]
+ka = 0.3
+kd = 0.6
+ks = 0.5
+n = 40.0
+ior = 1.5
+fresnel = true
+[materials.floor]
+kd = 0.7
+Od = [0.5, 0.6, 0.8]
+[[objects]]
+type = "mesh"
+material = "glass"
+generate = { kind = "teapot", resolution = 8, scale = 0.6 }
+transform = [ { rotate = [1.0, 0.0, 0.0], angle = -90.0 }, { rotate = [0.0, 1.0, 0.0], angle = 30.0 } ]
+[[objects]]
+type = "rectangle"
+material = "floor"
+transform = [ { scale = 4.0 }, { rotate = [1.0, 0.0, 0.0], angle = -90.0 } ]
+"""
+
+
+def test_a_glass_teapot_agrees_to_1e5_off_its_ill_conditioned_samples():
+    # Rays bouncing inside a concave glass mesh amplify the renderers' different roundings
+    # (1.7e-3 of the maximum at depth 8 before the sensitivity existed): the ill-conditioned
+    # samples are found by perturbation and judged by their sensitivity, the rest at 1e-5.
+    s = parse_scene(tomllib.loads(GLASS_TEAPOT))
+    native = render_samples(s)
+    c = compare_samples("teapot", native, render_mitsuba_samples(s), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]
+    assert c.metrics.max_rel <= 1e-5
+    assert 0 < c.flips.ill_conditioned < 0.25 * c.flips.samples
+    assert c.flips.ill_max_ratio <= 20
+
+
+def test_ill_conditioned_samples_still_catch_a_wrong_model():
+    s = parse_scene(tomllib.loads(GLASS_TEAPOT))
+    wrong = parse_scene(tomllib.loads(GLASS_TEAPOT.replace("ior = 1.5", "ior = 1.503")))
+    c = compare_samples("teapot", render_samples(s), render_samples(wrong), scene=s)
+    assert not c.passed
+    assert c.flips.ill_conditioned > 0 and c.flips.ill_max_ratio > 20
+
+
+def test_a_sample_nothing_amplifies_has_no_sensitivity():
+    # A diffuse plane under a directional light: its value does not depend on where a ray lands.
+    s = parse_scene(tomllib.loads("""
+[render]
+width = 16
+height = 12
+integrator = "whitted"
+[camera]
+origin = [0.0, 1.0, 3.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+[[lights]]
+type = "directional"
+direction = [0.3, -1.0, -0.2]
+intensity = [1.0, 1.0, 1.0]
+[materials.m]
+kd = 0.8
+[[objects]]
+type = "rectangle"
+material = "m"
+transform = [ { scale = 100.0 }, { rotate = [1.0, 0.0, 0.0], angle = -90.0 } ]
+"""))
+    sens = render_samples(s).sensitivity
+    assert sens is not None and sens.shape == (12, 16)
+    assert np.all(sens == 0)
+    assert render_samples(setups.load("phong").with_render(width=8, height=6)).sensitivity is None
 
 
 @pytest.mark.parametrize("change, key, words", [

@@ -161,12 +161,8 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
                       "fail_percent": (1.0, "a bump-mapped sphere: the pixels around its poles differ by "
                                             "more than 1e-5 (measured 0.11 % of them at 128x96, 1 spp)")},
     "whitted": {"fail_percent": (1.0, "Whitted ray tracing: the pixels of label flips (up to 0.22 % of the "
-                                      "samples through glass) pass idiff's 1e-5 fail level"),
-                "max_rel": (5e-5, "Whitted ray tracing: each reflected or refracted ray's origin and "
-                                  "direction are rounded to float32 again at every bounce, the renderers' "
-                                  "roundings diverging along the path (measured 1.04e-5 of the maximum "
-                                  "through whitted_1980's hollow glass shell, 3.3e-5 through "
-                                  "whitted_refraction's ball at 64x48)")},
+                                      "samples through glass) and of ill-conditioned samples pass idiff's "
+                                      "1e-5 fail level")},
     "textured_mesh": {"max_rel": (1e-4, "a textured mesh: Mitsuba interpolates its uvs with float32 "
                                         "barycentrics, and the texture's gradient amplifies their error "
                                         "(measured 1.5e-5 of the maximum on the wood teapot)")},
@@ -263,6 +259,21 @@ LABEL_CHECKS: dict[str, Threshold] = {t.metric: t for t in (
 WHITTED_EDGE_FLIP_SHARE = 5e-3
 
 
+#: The checks of a Whitted render's ill-conditioned samples (phongref.compare.verdicts.edge_flips).
+WHITTED_CHECKS: dict[str, Threshold] = {t.metric: t for t in (
+    Threshold("ill_max_ratio", "<=", 20.0,
+              "an ill-conditioned sample (4 ulps of perturbation of its rays move it by more than 1e-6 of "
+              "the maximum) may differ by at most 20 times what the perturbation moved it: the renderers' "
+              "roundings differ by about that much at every bounce, and two perturbed tries only estimate "
+              "the amplification (measured up to 4.9 over the Whitted setups and a glass teapot at depth 8, "
+              "at three sizes each)"),
+    Threshold("ill_percent", "<=", 25.0,
+              "share of samples (%) too ill-conditioned to compare at float32 precision: beyond a quarter "
+              "of the image the pixel thresholds judge too little of it (lower render.max_depth; measured "
+              "up to 6.8 % for a glass teapot at depth 8, 3.4 % for whitted_mirrors)"),
+)}
+
+
 def edge_flip_threshold(samples: int, whitted: bool = False) -> Threshold:
     """At most ``EDGE_FLIP_SHARE`` of ``samples`` (rounded up: one flip is always allowed);
     :data:`WHITTED_EDGE_FLIP_SHARE` for a Whitted render."""
@@ -330,9 +341,11 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
             t = Threshold(metric, t.op, value, f"{reason} (override; default {format_number(t.value)})")
         out.append(t)
     if samples is not None:
-        out.append(edge_flip_threshold(samples, "whitted" in scene_traits(scene) if scene is not None
-                                       else False))
+        whitted = "whitted" in scene_traits(scene) if scene is not None else False
+        out.append(edge_flip_threshold(samples, whitted))
         out.extend(LABEL_CHECKS.values())
+        if whitted:
+            out.extend(WHITTED_CHECKS.values())
     return out
 
 

@@ -19,7 +19,15 @@ import numpy as np
 
 from phongref import setups
 from phongref.compare.metrics import Maps, Metrics, compute_metrics
-from phongref.compare.thresholds import DEFAULTS, IDIFF_FAIL, Check, Judged, evaluate, thresholds_for
+from phongref.compare.thresholds import (
+    DEFAULTS,
+    IDIFF_FAIL,
+    WHITTED_CHECKS,
+    Check,
+    Judged,
+    evaluate,
+    thresholds_for,
+)
 from phongref.errors import PhongrefError
 from phongref.native.film import SampleImage, box_filter, label_boundary
 from phongref.scene import Scene
@@ -63,6 +71,16 @@ class EdgeFlips:
         max |native - reference| of the pixels as rendered (flips and edge
         samples included), over the reference maximum: what the metrics
         would say without labels.
+    ill_conditioned
+        Samples (labels agree, not on a label boundary) whose native
+        sensitivity (:attr:`~phongref.native.film.SampleImage.sensitivity`)
+        exceeds :data:`ILL_CONDITIONED` of the maximum: judged by
+        ``ill_max_ratio`` instead of the pixel thresholds. 0 without
+        sensitivities (every render but Whitted's).
+    ill_max_ratio
+        The largest ``|native - reference| / sensitivity`` of those samples:
+        how many times the difference exceeds what a few ulps of
+        perturbation moved the sample.
     """
 
     samples: int
@@ -73,15 +91,19 @@ class EdgeFlips:
     where: tuple[tuple[int, int], ...]
     mask: np.ndarray
     raw_max_rel: float = math.nan
+    ill_conditioned: int = 0
+    ill_max_ratio: float = 0.0
 
     def values(self) -> dict[str, float]:
         """The measured values the label checks read."""
         return {"edge_flips": self.count, "flips_off_edge": self.off_edge,
-                "edge_max_rel": self.edge_max_rel}
+                "edge_max_rel": self.edge_max_rel, "ill_max_ratio": self.ill_max_ratio,
+                "ill_percent": 100.0 * self.ill_conditioned / max(self.samples, 1)}
 
     def as_dict(self) -> dict:
         return {"samples": self.samples, "count": self.count, "off_edge": self.off_edge,
                 "edge_samples": self.edge_samples, "edge_max_rel": self.edge_max_rel,
+                "ill_conditioned": self.ill_conditioned, "ill_max_ratio": self.ill_max_ratio,
                 "pixels": int(self.mask.sum()), "raw_max_rel": self.raw_max_rel,
                 "where": [list(p) for p in self.where]}
 
@@ -93,6 +115,9 @@ MAX_LISTED = 100
 #: A sample whose labels differ is an edge flip only if its value differs by more than
 #: this share of the reference maximum (the pixel threshold ``max_rel``).
 FLIP_TOLERANCE = DEFAULTS["max_rel"].value
+#: A sample is ill-conditioned when a few ulps of perturbation of its rays move it by more than
+#: this share of the reference maximum (a tenth of the pixel threshold ``max_rel``).
+ILL_CONDITIONED = 0.1 * DEFAULTS["max_rel"].value
 
 
 @dataclass
@@ -121,17 +146,49 @@ class Comparison(Judged):
 
 
 def compare_images(name: str, native: np.ndarray, other: np.ndarray, against: str,
-                   seconds: dict[str, float] | None = None, scene: Scene | None = None) -> Comparison:
+                   seconds: dict[str, float] | None = None, scene: Scene | None = None,
+                   sensitivity: np.ndarray | None = None) -> Comparison:
     """Measure ``native`` against ``other`` (the reference) pixel by pixel and judge it.
 
     ``scene``, when given, brings the overrides of its traits
-    (:data:`~phongref.compare.thresholds.SCENE_OVERRIDES`).
+    (:data:`~phongref.compare.thresholds.SCENE_OVERRIDES`). ``sensitivity``
+    ``(H, W)``, a Whitted render's per-pixel sensitivity (the box filter of
+    its samples'), takes the ill-conditioned pixels out of the pixel
+    thresholds and judges them by it, as :func:`edge_flips` does samples.
     """
     thresholds = thresholds_for(name, scene=scene)
     hardfail = next(t.value for t in thresholds if t.metric == "max_abs")
-    metrics, maps = compute_metrics(other, native, fail=IDIFF_FAIL, hardfail=hardfail)
-    return Comparison(name, against, native, other, metrics, maps, evaluate(metrics, thresholds),
+    extra = None
+    if sensitivity is None:
+        metrics, maps = compute_metrics(other, native, fail=IDIFF_FAIL, hardfail=hardfail)
+    else:
+        diff = np.abs(native.astype(np.float64) - other).max(axis=-1)
+        ill, ratio = ill_conditioned(diff, sensitivity, float(other.max()))
+        metrics, _ = compute_metrics(other, np.where(ill[..., None], other, native), fail=IDIFF_FAIL,
+                                     hardfail=hardfail)
+        _, maps = compute_metrics(other, native, fail=IDIFF_FAIL, hardfail=hardfail)
+        thresholds = thresholds + list(WHITTED_CHECKS.values())
+        extra = {"ill_max_ratio": ratio, "ill_percent": 100.0 * float(ill.mean())}
+    return Comparison(name, against, native, other, metrics, maps, evaluate(metrics, thresholds, extra),
                       seconds or {})
+
+
+def ill_conditioned(diff: np.ndarray, sensitivity: np.ndarray | None, peak: float,
+                    exclude: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """The ill-conditioned samples (or pixels) and the largest ratio of their difference to their sensitivity.
+
+    ``diff`` and ``sensitivity`` are ``(H, W)`` (largest channel); a sample
+    is ill-conditioned where its sensitivity exceeds :data:`ILL_CONDITIONED`
+    of ``peak`` and ``exclude`` (already judged otherwise) is False. Without
+    sensitivities, none is.
+    """
+    ill = np.zeros(diff.shape, bool)
+    if sensitivity is None or peak <= 0:
+        return ill, 0.0
+    ill = sensitivity > ILL_CONDITIONED * peak
+    if exclude is not None:
+        ill &= ~exclude
+    return ill, float((diff[ill] / sensitivity[ill]).max()) if ill.any() else 0.0
 
 
 def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, np.ndarray]:
@@ -141,11 +198,17 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
     other labels), *edge* ones (labels agree, on a label boundary of the
     native render: a silhouette or shadow edge, where the value changes
     arbitrarily fast with the hit point) and *edge flips* (labels differ).
+    Where the native render carries sensitivities (Whitted), interior
+    samples that a few ulps of perturbation move by more than
+    :data:`ILL_CONDITIONED` are a fourth kind, *ill-conditioned*: their ray
+    tree amplifies rounding (refraction near the critical angle, chains of
+    bounces through curved glass), and they are judged by how their
+    difference compares with their sensitivity.
 
-    Returns the flips and the native samples with every edge sample and
-    every flip taken from the reference: the pixel metrics then judge the
-    interior samples, at the float32-rounding thresholds, while edge samples
-    and flips have checks of their own.
+    Returns the flips and the native samples with every edge sample, flip
+    and ill-conditioned sample taken from the reference: the pixel metrics
+    then judge the interior samples, at the float32-rounding thresholds,
+    while the others have checks of their own.
     """
     if native.samples.shape != reference.samples.shape or native.labels.shape != reference.labels.shape:
         raise PhongrefError(f"sample images differ in shape: native {native.samples.shape}, "
@@ -168,10 +231,12 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
     h, w = native.shape
     mask = flipped.reshape(h, k, w, k).any(axis=(1, 3))
     where = tuple((int(i), int(j)) for i, j in np.argwhere(mask)[:MAX_LISTED])
-    corrected = np.where((flipped | on_edge)[..., None], reference.samples, native.samples)
+    ill, ratio = ill_conditioned(diff, native.sensitivity, peak, flipped | on_edge)
+    corrected = np.where((flipped | on_edge | ill)[..., None], reference.samples, native.samples)
     flips = EdgeFlips(samples=int(flipped.size), count=int(flipped.sum()),
                       off_edge=int((flipped & ~edge).sum()), edge_samples=int(on_edge.sum()),
-                      edge_max_rel=edge_max_rel, where=where, mask=mask)
+                      edge_max_rel=edge_max_rel, where=where, mask=mask,
+                      ill_conditioned=int(ill.sum()), ill_max_ratio=ratio)
     return flips, corrected
 
 
@@ -226,7 +291,15 @@ def compare_setup(name: str, against: str = "reference", scene: Scene | None = N
         from phongref.references import image_path, load_reference_image
 
         t0 = time.perf_counter()
-        native = render(scene)
+        sensitivity = None
+        if r.integrator == "whitted":  # the samples' sensitivities find the ill-conditioned pixels
+            from phongref.native import render_samples
+
+            kept = render_samples(scene)
+            native = kept.image
+            sensitivity = box_filter(kept.sensitivity[..., None], kept.k)[..., 0]
+        else:
+            native = render(scene)
         t1 = time.perf_counter()
         other = load_reference_image(name)
         if other.shape != native.shape:
@@ -234,7 +307,7 @@ def compare_setup(name: str, against: str = "reference", scene: Scene | None = N
                                 f"{other.shape[1]}x{other.shape[0]}, the render {native.shape[1]}x"
                                 f"{native.shape[0]}; compare other sizes with --against mitsuba")
         return compare_images(name, native, other, against,
-                              {"native": t1 - t0, against: time.perf_counter() - t1}, scene)
+                              {"native": t1 - t0, against: time.perf_counter() - t1}, scene, sensitivity)
     from phongref.mitsuba.render import render_mitsuba_samples
     from phongref.native import render_samples
 

@@ -74,11 +74,19 @@ class SampleImage:
         shadow ray reaches it), else 0.
     k
         Strata per pixel side (spp = k²).
+    sensitivity
+        ``(H·k, W·k)`` float32 or None: for a native Whitted render, how far
+        each sample moves (largest channel) when every reflected and
+        refracted direction is perturbed by a few float32 ulps; large where
+        the ray tree amplifies rounding (near-critical refraction, chains of
+        curved mirrors), so that two correct renderers differ there by more
+        than rounding.
     """
 
     samples: np.ndarray
     labels: np.ndarray
     k: int
+    sensitivity: np.ndarray | None = None
 
     @property
     def image(self) -> np.ndarray:

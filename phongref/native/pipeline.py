@@ -36,20 +36,24 @@ BAND_SAMPLES = 65536
 f32 = np.float32
 
 
+#: Perturbed renders a Whitted sample image takes to measure each sample's sensitivity.
+SENSITIVITY_SEEDS = 2
+
+
 def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
-                rows: slice, cols: slice, labels: bool = False, raster: Rasterizer | None = None
-                ) -> tuple[np.ndarray, np.ndarray | None]:
+                rows: slice, cols: slice, labels: bool = False, raster: Rasterizer | None = None,
+                perturb: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, and their labels.
 
     Labels (``(N, 2 + L)`` int32, see :class:`~phongref.native.film.SampleImage`)
-    are only gathered when asked for.
+    are only gathered when asked for; ``perturb`` goes to the Whitted tracer.
     """
     r = scene.render
     origin, d = primary_rays(scene.camera, r.width, r.height, r.strata, rows, cols)
     if r.integrator == "whitted":
         from phongref.native.whitted import trace_whitted
 
-        radiance, tree = trace_whitted(scene, geometry, tables, origin, d, labels=labels)
+        radiance, tree = trace_whitted(scene, geometry, tables, origin, d, labels=labels, perturb=perturb)
         radiance = np.ascontiguousarray(radiance.T)
         if not labels:
             return radiance, None
@@ -158,16 +162,29 @@ def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
     n_labels = LABEL_LIGHTS + len(scene.lights)
     samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
     labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
-    for rows, cols in _tiles(r.width, r.height, r.spp):
+    whitted = r.integrator == "whitted"
+    sensitivity = np.zeros((r.height * k, r.width * k), dtype=f32) if whitted else None
+
+    def to_grid(x: np.ndarray, nr: int, nc: int) -> np.ndarray:
+        # Camera order (b, a, row, col) → sample grid (row·k + b, col·k + a).
+        c = x.shape[0]
+        return x.reshape(c, k, k, nr, nc).transpose(3, 1, 4, 2, 0).reshape(nr * k, nc * k, c)
+
+    for tile, (rows, cols) in enumerate(_tiles(r.width, r.height, r.spp)):
         radiance, lab = _trace_tile(scene, geometry, tables, baked, rows, cols, labels=True,
                                  raster=rasterizer)
         nr, nc = rows.stop - rows.start, cols.stop - cols.start
-        # Camera order (b, a, row, col) → sample grid (row·k + b, col·k + a).
         grid = (slice(rows.start * k, rows.stop * k), slice(cols.start * k, cols.stop * k))
-        samples[grid] = radiance.reshape(3, k, k, nr, nc).transpose(3, 1, 4, 2, 0).reshape(nr * k, nc * k, 3)
-        labels[grid] = lab.reshape(k, k, nr, nc, n_labels).transpose(2, 0, 3, 1, 4).reshape(
-            nr * k, nc * k, n_labels)
-    return SampleImage(samples, labels, k)
+        samples[grid] = to_grid(radiance, nr, nc)
+        labels[grid] = to_grid(np.ascontiguousarray(lab.T), nr, nc)
+        # How far the ray tree moves each sample when every bounce is perturbed by a few ulps
+        # (the largest of SENSITIVITY_SEEDS tries; docs/design.md, "Ill-conditioned samples").
+        for seed in range(SENSITIVITY_SEEDS) if whitted else ():
+            moved, _ = _trace_tile(scene, geometry, tables, baked, rows, cols,
+                                   perturb=np.random.default_rng((seed, tile)))
+            change = np.abs(to_grid(moved, nr, nc) - samples[grid]).max(axis=-1)
+            sensitivity[grid] = np.maximum(sensitivity[grid], change)
+    return SampleImage(samples, labels, k, sensitivity)
 
 
 def render(scene: Scene, *, threads: int | None = None,

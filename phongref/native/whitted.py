@@ -50,6 +50,10 @@ __all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "refle
 f32 = np.float32
 #: Labels are sums mod 2²⁴: exact in float32 (Mitsuba's AOVs).
 LABEL_MODULUS = 1 << 24
+#: The relative perturbation of :func:`trace_whitted`'s ``perturb``: 4 float32 ulps, about what
+#: the two renderers' roundings of one bounce differ by (normals, hit points, directions: 1e-7
+#: to 5e-7 measured node by node through a glass teapot).
+PERTURB = 2.0 ** -21
 #: The most rays one depth of one tile may hold (about 1.5 GiB of ray state).
 MAX_LIVE_RAYS = 16_000_000
 
@@ -123,9 +127,14 @@ def reflection_weights(hits: Hits, d: np.ndarray, ior: np.ndarray, kr: np.ndarra
     return R.astype(f32), wr.astype(f32), T.astype(f32), wt.astype(f32)
 
 
+def _perturbed(d: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """``d`` with every component multiplied by ``1 ± PERTURB`` (random signs)."""
+    return d * (1 + f32(PERTURB) * rng.choice(np.array([-1, 1], f32), d.shape))
+
+
 def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origin: np.ndarray,
                   d: np.ndarray, labels: bool = False, stats: WhittedStats | None = None,
-                  by_depth: np.ndarray | None = None):
+                  by_depth: np.ndarray | None = None, perturb: np.random.Generator | None = None):
     """Whitted radiance of the camera rays ``origin + t·d``, ``(N, 3)`` float32, and their labels.
 
     ``origin`` ``(3,)`` or ``(N, 3)``, ``d`` unit ``(N, 3)``. With ``labels``,
@@ -137,6 +146,12 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     per depth; ``by_depth``, a zeroed ``(max_depth + 2, N, 3)`` float64 array,
     receives each depth's contribution separately (the last slot: the
     background returned by rays beyond ``max_depth``); they sum to the result.
+
+    ``perturb``, a random generator, multiplies every component of every
+    ray's direction (camera, reflected, refracted) by ``1 ± PERTURB``
+    (random signs): how
+    much the result moves then measures how strongly the sample's ray tree
+    amplifies float32 rounding (:func:`phongref.native.pipeline.render_samples`).
     """
     import time
 
@@ -154,6 +169,8 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     lights = len(scene.lights)
     first_obj = np.full(count, -1, np.int32)
     first_seen = np.zeros((count, lights), bool)
+    if perturb is not None:
+        d = _perturbed(d, perturb)
     for depth in range(scene.render.max_depth + 1):
         if not sample.size:
             break
@@ -228,6 +245,8 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
                               f"per camera sample, more than the {MAX_LIVE_RAYS} phongref traces at once): "
                               "lower render.max_depth, raise render.min_weight, or render fewer samples")
         o, d = np.concatenate(children_o), np.concatenate(children_d)
+        if perturb is not None:
+            d = _perturbed(d, perturb)
         w, sample, path = np.concatenate(children_w), np.concatenate(children_s), np.concatenate(children_p)
         if depth + 1 > scene.render.max_depth:  # too deep: they return the background
             np.add.at(L, sample, w * background)

@@ -106,6 +106,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.interpolation is not None and args.renderer != "raster":
         raise PhongrefError(f"--interpolation: applies to --renderer raster only, not {args.renderer}")
     args.interpolation = args.interpolation or "perspective"
+    if args.terms:
+        return _render_terms(args, overrides, encoding)
     if args.all:
         if args.scene:
             raise PhongrefError("give either a setup/scene or --all, not both")
@@ -141,6 +143,55 @@ def cmd_render(args: argparse.Namespace) -> int:
         image = _render_scene(scene, args.renderer)
     write_image(args.output, image, encoding)
     print(f"wrote {printable(args.output)}")
+    return EXIT_OK
+
+
+def _render_terms(args: argparse.Namespace, overrides: dict, encoding: str) -> int:
+    """``render SCENE --terms -o DIR/``: the render and each term of the model as its own image."""
+    import json
+
+    from phongref.image import atomic_path
+    from phongref.native.terms import sum_terms, term_label
+
+    if args.all:
+        raise PhongrefError("--terms: renders one setup or scene into -o DIR; not with --all")
+    if not args.scene:
+        raise PhongrefError("--terms: name a setup or a scene file (see 'phongref list')")
+    out = Path(args.output)
+    if out.suffix.lower() in (".png", ".exr"):
+        raise PhongrefError(f"{out}: with --terms, -o names a directory (one image per term goes there)")
+    name, scene = setups.resolve(args.scene)
+    scene = _with_flags(scene, **overrides)
+    if args.renderer == "mitsuba":
+        from phongref.mitsuba.render import render_mitsuba_terms
+
+        image, terms = render_mitsuba_terms(scene)
+    else:
+        from phongref.native import render, render_terms
+
+        raster = args.interpolation if args.renderer == "raster" else None
+        with progress_bar(f"rendering {name}", 2) as advance:
+            image = render(scene, raster=raster)
+            advance("render")
+            terms = render_terms(scene, raster=raster)
+            advance("terms")
+    out.mkdir(parents=True, exist_ok=True)
+    peak = max(float(image.max()), 1e-30)
+    for term, img in {"render": image, **terms}.items():
+        write_exr(out / f"{term}.exr", img)
+        write_png(out / f"{term}.png", img, encoding)
+    sum_error = float(np.abs(sum_terms(terms) - image).max()) / peak
+    summary = {"scene": name, "renderer": args.renderer, "width": scene.render.width,
+               "height": scene.render.height, "spp": scene.render.spp, "sum_max_rel": sum_error,
+               "terms": [{"name": t, "label": term_label(t), "file": f"{t}.exr",
+                          "max": float(img.max()), "mean": float(img.mean())} for t, img in terms.items()]}
+    with atomic_path(out / "terms.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    width = max(map(len, terms))
+    for t, img in terms.items():
+        print(f"  {t:<{width}}  max {float(img.max()):.4g}  mean {float(img.mean()):.4g}")
+    print(f"wrote the render and {len(terms)} terms to {printable(out)}/ (.exr and .png, terms.json); "
+          f"they sum to the render within {sum_error:.1e} of its maximum")
     return EXIT_OK
 
 
@@ -473,6 +524,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the rasterizer's interpolation (with --renderer raster): perspective-correct "
                         "(default, equal to the ray caster) or screen-space, as the classic scanline "
                         "algorithm interpolates")
+    p.add_argument("--terms", action="store_true",
+                   help="also split the render into the terms of the model, one image each (emission, "
+                        "ambient, each light's diffuse and specular, depth cueing's fog, Whitted's "
+                        "reflected and transmitted rays, the background): -o names a directory")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("compare", help="compare native renders with Mitsuba (exit 1 on a failure)")

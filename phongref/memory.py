@@ -112,6 +112,16 @@ def native_samples_bytes(width: int, height: int, spp: int, n_lights: int) -> in
     return 2 * kept + min(width * height * spp, 65536) * NATIVE_BYTES_PER_TILE_SAMPLE
 
 
+def native_terms_bytes(width: int, height: int, spp: int, n_terms: int) -> int:
+    """Estimated peak memory of :func:`phongref.native.pipeline.render_terms`, in bytes.
+
+    One float32 RGB image per term, and per tile each term of each sample
+    (twice: the buffer and the hits' share), plus the tiles' working set.
+    """
+    tile = min(width * height * spp, 65536)
+    return width * height * n_terms * 12 + tile * (2 * n_terms * 12 + NATIVE_BYTES_PER_TILE_SAMPLE)
+
+
 def mitsuba_render_bytes(width: int, height: int, spp: int, extra_channels: int = 0) -> int:
     """Estimated peak memory of a Mitsuba render, in bytes (see the module notes).
 

@@ -18,7 +18,8 @@ from phongref.mitsuba.variant import FAST_VARIANT, choose_variant, in_probe, pro
 from phongref.native.film import SampleImage
 from phongref.scene import MeshObject, Scene
 
-__all__ = ["set_variant", "render_mitsuba", "render_mitsuba_samples", "load_mitsuba_scene"]
+__all__ = ["set_variant", "render_mitsuba", "render_mitsuba_samples", "render_mitsuba_terms",
+           "load_mitsuba_scene"]
 
 
 def _import_mitsuba():
@@ -136,3 +137,31 @@ def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int =
         out = np.array(mi.render(ms, seed=seed, spp=1), dtype=np.float32)
     labels = np.rint(out[..., 3:]).astype(np.int32)
     return SampleImage(np.ascontiguousarray(out[..., :3]), labels, k)
+
+
+def render_mitsuba_terms(scene: Scene, variant: str | None = None, seed: int = 0
+                         ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Render ``scene`` with Mitsuba, and each term of the model as its own image.
+
+    The ``classic`` integrator returns the terms as AOVs (three channels
+    each, filtered like the render), computed with Mitsuba's own BSDF
+    components, emitters and shadow rays; see
+    :func:`phongref.native.terms.term_names` for the names and order.
+    Returns the render ``(H, W, 3)`` and ``{name: (H, W, 3)}``, float32.
+    """
+    from phongref.mitsuba.translate import to_mitsuba_dict, translate
+    from phongref.native.terms import term_names
+
+    r = scene.render
+    names = term_names(scene)
+    require_memory(mitsuba_render_bytes(r.width, r.height, r.spp, 3 * len(names)),
+                   f"the {len(names)} term images of a Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
+    set_variant(variant)
+    mi = _import_mitsuba()
+    tree = translate(scene)
+    tree["integrator"]["terms"] = ",".join(names)
+    ms = mi.load_dict(to_mitsuba_dict(tree))
+    with _python_sigint():
+        out = np.array(mi.render(ms, seed=seed, spp=r.spp), dtype=np.float32)
+    terms = {name: np.ascontiguousarray(out[..., 3 + 3 * i:6 + 3 * i]) for i, name in enumerate(names)}
+    return np.ascontiguousarray(out[..., :3]), terms

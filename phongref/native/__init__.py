@@ -10,7 +10,7 @@ parameters), :mod:`~phongref.native.shading` (the local model),
 """
 
 from phongref.native.materials import ShadingTables
-from phongref.native.pipeline import render, render_samples
+from phongref.native.pipeline import render, render_samples, render_terms
 from phongref.native.shading import shade
 
-__all__ = ["render", "render_samples", "shade", "ShadingTables"]
+__all__ = ["render", "render_samples", "render_terms", "shade", "ShadingTables"]

@@ -187,6 +187,51 @@ def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
     return SampleImage(samples, labels, k, sensitivity)
 
 
+def render_terms(scene: Scene, raster: str | None = None) -> dict[str, np.ndarray]:
+    """Each term of the model as its own image (:mod:`phongref.native.terms`), box-filtered like a render.
+
+    Returns ``{name: (H, W, 3) float32}`` in the order of
+    :func:`~phongref.native.terms.term_names`; the images sum to
+    :func:`render`'s up to float32 rounding. ``raster`` as in :func:`render`.
+    """
+    from phongref.native.terms import term_index, term_names
+
+    r = scene.render
+    names = term_names(scene)
+    memory.require_memory(memory.native_terms_bytes(r.width, r.height, r.spp, len(names)),
+                          f"the {len(names)} term images of {r.width}×{r.height} at {r.spp} spp")
+    k = r.strata
+    geometry = Geometry(scene)
+    tables = ShadingTables.from_scene(scene)
+    baked = bake_meshes(scene, tables, geometry)
+    baked_terms = bake_meshes(scene, tables, geometry, terms=True) if baked else {}
+    rasterizer = _rasterizer(scene, geometry, raster)
+    images = np.zeros((len(names), r.height, r.width, 3), dtype=f32)
+    background = term_index(scene)["background"]
+    for rows, cols in _tiles(r.width, r.height, r.spp):
+        origin, d = primary_rays(scene.camera, r.width, r.height, k, rows, cols)
+        terms = np.zeros((len(names), d.shape[0], 3), dtype=f32)
+        if r.integrator == "whitted":
+            from phongref.native.whitted import trace_whitted
+
+            trace_whitted(scene, geometry, tables, origin, d, terms=terms)
+        else:
+            if rasterizer is None:
+                idx, hits = geometry.trace(origin, d, want_uv=tables.needs_uv)
+            else:
+                idx, hits = rasterizer.trace(origin, d, rows, cols, want_uv=tables.needs_uv)
+            terms[background] = tables.background
+            terms[background, idx] = 0
+            if idx.size:
+                parts = np.zeros((len(names), idx.size, 3), dtype=f32)
+                shade_hits(hits, scene, tables, geometry, baked, terms=parts, baked_terms=baked_terms)
+                terms[:, idx] = parts
+        nr, nc = rows.stop - rows.start, cols.stop - cols.start
+        # Camera order (b, a, row, col): the mean over the k² strata, in float64 rounded once.
+        images[:, rows, cols] = terms.reshape(len(names), k * k, nr, nc, 3).mean(axis=1, dtype=np.float64)
+    return dict(zip(names, images, strict=True))
+
+
 def render(scene: Scene, *, threads: int | None = None,
            progress: Callable[[int, int], None] | None = None, raster: str | None = None) -> np.ndarray:
     """Render ``scene`` natively.

@@ -20,6 +20,7 @@ from phongref.native.lights import fatt as light_fatt
 from phongref.native.lights import shadow_origins, shadowed
 from phongref.native.materials import ShadingTables, gather, textured
 from phongref.native.shapes import Geometry
+from phongref.native.terms import term_index
 from phongref.scene import DirectionalLight, MeshObject, Scene
 
 __all__ = ["shade", "shade_hits", "bake_meshes", "evaluation_points"]
@@ -28,7 +29,7 @@ f32 = np.float32
 
 
 def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | None = None,
-          seen: np.ndarray | None = None) -> np.ndarray:
+          seen: np.ndarray | None = None, terms: np.ndarray | None = None) -> np.ndarray:
     """Radiance of each hit under the local model (Foley et al. eq. 16.15 plus emission).
 
     ``I = ki + Ia·ka·Od + Σ_lights fatt·Ip·[kd·Od·(N·L) + ks·Os·(R·V)^n]``,
@@ -41,7 +42,19 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     ``seen``, when given, is an ``(N, L)`` bool array that receives, for each
     hit and light, whether the light reaches it (N·L > 0 and not shadowed):
     the labels of the label-aware comparison (:mod:`phongref.native.film`).
+
+    ``terms``, when given, is a zeroed ``(T, N, 3)`` float32 array in the
+    order of :func:`phongref.native.terms.term_names` that receives each
+    term of the sum separately (emission, ambient, each light's diffuse and
+    specular term with its visibility, depth cueing's fog); they sum to the
+    result up to float32 rounding.
     """
+    index = term_index(scene) if terms is not None else {}
+
+    def keep(name: str, value) -> None:
+        if terms is not None:
+            terms[index[name]] = value
+
     # The labels' N·L is the surface's own (Mitsuba's classic integrator sees the unperturbed frame).
     label_N = surface_ns = None
     if (tables.bumps or tables.normal_maps) and geometry is not None:
@@ -56,8 +69,11 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     Od, Os = field("Od"), field("Os")
     kd, ks, n = field("kd"), field("ks"), gather(tables.n, m)
     I = models.ambient(tables.Ia, field("ka"), Od)
+    keep("ambient", I)
     if tables.has("ki"):
-        I += models.emission(field("ki"))
+        ki = models.emission(field("ki"))
+        keep("emission", ki)
+        I += ki
     blinn = gather(tables.blinn, m)
     any_blinn, all_blinn = bool(blinn.any()), bool(blinn.all())
     specular = tables.has("ks")
@@ -88,16 +104,24 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             seen[:, j] = lit if blocked is None else lit & ~blocked
         if blocked is not None:
             N_dot_L = N_dot_L * ~blocked
-        I += models.lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
+        diffuse = models.lambert_diffuse(Ip, kd, Od, N_dot_L, fatt)
+        keep(f"diffuse_{j}", diffuse)
+        I += diffuse
         if specular:
             lobe = _lobe_cosine(N_dot_L, N_dot_V, dot(L, V), blinn, any_blinn, all_blinn)
-            I += models.phong_specular(Ip, ks, Os, lobe, n, N_dot_L, fatt)
+            highlight = models.phong_specular(Ip, ks, Os, lobe, n, N_dot_L, fatt)
+            keep(f"specular_{j}", highlight)
+            I += highlight
     cue = scene.depth_cue
     if cue is not None:
         # The distance from the eye, not the ray's t (they differ after a bounce).
         to_eye = P - np.asarray(scene.camera.origin, f32)
         so = models.depth_cue_factor(np.sqrt(dot(to_eye, to_eye)), cue.near, cue.far, cue.s_near, cue.s_far)
         I = models.depth_cue(I, np.asarray(cue.colour, f32), so)
+        if terms is not None:  # each term dimmed by so, and the fog's share (1 − so)·Idc
+            fog = index["depth_cue"]
+            terms[:fog] *= so[None, :, None]
+            terms[fog] = (1 - so)[:, None] * np.asarray(cue.colour, f32)
     return I
 
 
@@ -204,26 +228,35 @@ def evaluation_points(geometry: Geometry, i: int, eye: np.ndarray) -> Hits:
                 prim=prim, uv=uv)
 
 
-def bake_meshes(scene: Scene, tables: ShadingTables, geometry: Geometry) -> dict[int, np.ndarray]:
+def bake_meshes(scene: Scene, tables: ShadingTables, geometry: Geometry, terms: bool = False
+                ) -> dict[int, np.ndarray]:
     """The radiance of the model at the evaluation points of every flat and Gouraud mesh.
 
     Returns, per mesh object index, ``(F, 3)`` (flat: one value per
     triangle) or ``(V, 3)`` (Gouraud: one per vertex) float32: the whole
     local model of :func:`shade` there, shadows and depth cueing included, so
     each light's visibility is decided at the evaluation point, as a
-    per-vertex shader decides it.
+    per-vertex shader decides it. With ``terms``, ``(T, F or V, 3)``: each
+    term there (:func:`shade`'s ``terms``), interpolated like the sum.
     """
     baked = {}
     eye = np.asarray(scene.camera.origin, f32)
     for i, obj in enumerate(scene.objects):
         if isinstance(obj, MeshObject) and obj.shading in ("flat", "gouraud"):
             points = evaluation_points(geometry, i, eye)
-            baked[i] = np.ascontiguousarray(shade(points, scene, tables, geometry), dtype=f32)
+            if terms:
+                parts = np.zeros((len(term_index(scene)), points.t.size, 3), f32)
+                shade(points, scene, tables, geometry, terms=parts)
+                baked[i] = parts
+            else:
+                baked[i] = np.ascontiguousarray(shade(points, scene, tables, geometry), dtype=f32)
     return baked
 
 
 def shade_hits(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry,
-               baked: dict[int, np.ndarray], seen: np.ndarray | None = None) -> np.ndarray:
+               baked: dict[int, np.ndarray], seen: np.ndarray | None = None,
+               terms: np.ndarray | None = None, baked_terms: dict[int, np.ndarray] | None = None
+               ) -> np.ndarray:
     """Radiance of each hit in its object's shading mode.
 
     Hits on a flat mesh take their triangle's value, hits on a Gouraud mesh
@@ -232,31 +265,42 @@ def shade_hits(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geomet
     :func:`bake_meshes`; every other hit runs the model itself (:func:`shade`).
     ``seen`` (see :func:`shade`) stays False for baked hits: their lights'
     visibility was decided at the evaluation points, not at the sample.
+    ``terms`` (see :func:`shade`) receives the terms, those of baked hits
+    interpolated from ``baked_terms`` (:func:`bake_meshes` with ``terms``).
     """
     own = np.isin(hits.obj, list(baked)) if baked else None
     if own is None or not own.any():
-        return shade(hits, scene, tables, geometry, seen)
+        return shade(hits, scene, tables, geometry, seen, terms)
     out = np.empty((3, hits.t.size), dtype=f32).T
     rest = np.flatnonzero(~own)
     if rest.size:
         sub_seen = None if seen is None else np.zeros((rest.size, seen.shape[1]), dtype=bool)
-        out[rest] = shade(hits.take(rest), scene, tables, geometry, sub_seen)
+        sub_terms = None if terms is None else np.zeros((terms.shape[0], rest.size, 3), f32)
+        out[rest] = shade(hits.take(rest), scene, tables, geometry, sub_seen, sub_terms)
         if seen is not None:
             seen[rest] = sub_seen
+        if terms is not None:
+            terms[:, rest] = sub_terms
     for i, values in baked.items():
         rows = np.flatnonzero(hits.obj == i)
         if not rows.size:
             continue
-        mesh = geometry.mesh(i)
-        prim = hits.prim[rows]
-        if mesh.shading == "flat":
-            out[rows] = values[prim]
-        elif hits.corners is not None and (hits.corners[rows, 0] >= 0).all():
-            # The scanline rasterizer's screen-space blend of the polygon's corners.
-            w = hits.weights[rows]
-            out[rows] = (values[hits.corners[rows]] * w[..., None]).sum(axis=1)
-        else:
-            out[rows] = models.barycentric_interpolation(values[mesh.faces[prim]], hits.bary[rows])
+        out[rows] = _baked_values(values, geometry.mesh(i), hits, rows)
+        if terms is not None:
+            for k in range(terms.shape[0]):
+                terms[k, rows] = _baked_values(baked_terms[i][k], geometry.mesh(i), hits, rows)
         if seen is not None:
             seen[rows] = False
     return out
+
+
+def _baked_values(values: np.ndarray, mesh, hits: Hits, rows: np.ndarray) -> np.ndarray:
+    """The baked ``values`` (per triangle or per vertex) at the hits ``rows`` of ``mesh``."""
+    prim = hits.prim[rows]
+    if mesh.shading == "flat":
+        return values[prim]
+    if hits.corners is not None and (hits.corners[rows, 0] >= 0).all():
+        # The scanline rasterizer's screen-space blend of the polygon's corners.
+        w = hits.weights[rows]
+        return (values[hits.corners[rows]] * w[..., None]).sum(axis=1)
+    return models.barycentric_interpolation(values[mesh.faces[prim]], hits.bary[rows])

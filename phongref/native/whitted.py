@@ -42,6 +42,7 @@ from phongref.native.lights import shadow_origins
 from phongref.native.materials import ShadingTables
 from phongref.native.shading import shade
 from phongref.native.shapes import Geometry
+from phongref.native.terms import term_index
 from phongref.scene import Scene
 
 __all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights", "optics",
@@ -127,6 +128,15 @@ def reflection_weights(hits: Hits, d: np.ndarray, ior: np.ndarray, kr: np.ndarra
     return R.astype(f32), wr.astype(f32), T.astype(f32), wt.astype(f32)
 
 
+def _add_by_branch(terms: np.ndarray, index: dict[str, int], branch: np.ndarray, sample: np.ndarray,
+                   value: np.ndarray) -> None:
+    """Add each ray's ``value`` to its camera sample's reflected (branch 0) or transmitted term."""
+    for b, name in ((0, "reflected"), (1, "transmitted")):
+        rows = branch == b
+        if rows.any():
+            np.add.at(terms[index[name]], sample[rows], value[rows])
+
+
 def _perturbed(d: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """``d`` with every component multiplied by ``1 ± PERTURB`` (random signs)."""
     return d * (1 + f32(PERTURB) * rng.choice(np.array([-1, 1], f32), d.shape))
@@ -134,7 +144,8 @@ def _perturbed(d: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origin: np.ndarray,
                   d: np.ndarray, labels: bool = False, stats: WhittedStats | None = None,
-                  by_depth: np.ndarray | None = None, perturb: np.random.Generator | None = None):
+                  by_depth: np.ndarray | None = None, perturb: np.random.Generator | None = None,
+                  terms: np.ndarray | None = None):
     """Whitted radiance of the camera rays ``origin + t·d``, ``(N, 3)`` float32, and their labels.
 
     ``origin`` ``(3,)`` or ``(N, 3)``, ``d`` unit ``(N, 3)``. With ``labels``,
@@ -152,6 +163,11 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     (random signs): how
     much the result moves then measures how strongly the sample's ray tree
     amplifies float32 rounding (:func:`phongref.native.pipeline.render_samples`).
+
+    ``terms``, a zeroed ``(T, N, 3)`` float32 array in the order of
+    :func:`phongref.native.terms.term_names`, receives the camera hit's local
+    terms, the background of camera rays that missed, and everything the
+    reflected and the refracted subtrees bring back.
     """
     import time
 
@@ -169,6 +185,7 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     lights = len(scene.lights)
     first_obj = np.full(count, -1, np.int32)
     first_seen = np.zeros((count, lights), bool)
+    index = term_index(scene) if terms is not None else {}
     if perturb is not None:
         d = _perturbed(d, perturb)
     for depth in range(scene.render.max_depth + 1):
@@ -199,11 +216,24 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
         if by_depth is not None:
             np.add.at(by_depth[depth], sample[missed], w[missed] * background)
         seen = np.zeros((idx.size, lights), bool) if labels else None
+        parts = None
+        if terms is not None and depth == 0:
+            parts = np.zeros((terms.shape[0], idx.size, 3), f32)
+            terms[index["background"], missed] = background
         if idx.size:
-            local = shade(hits, scene, tables, geometry, seen)
+            local = shade(hits, scene, tables, geometry, seen, parts)
             np.add.at(L, sample[idx], w[idx] * local)
             if by_depth is not None:
                 np.add.at(by_depth[depth], sample[idx], w[idx] * local)
+        if terms is not None:
+            if depth == 0:
+                terms[:, idx] = parts
+            else:  # the subtree of the camera hit's reflected (branch 0) or refracted (1) ray
+                branch = (path >> np.uint32(depth - 1)) & np.uint32(1)
+                gained = w * background
+                if idx.size:
+                    gained[idx] = w[idx] * local
+                _add_by_branch(terms, index, branch, sample, gained)
         if labels:
             obj = np.full(sample.size, -1, np.int32)
             prim = np.full(sample.size, -1, np.int32)
@@ -252,6 +282,9 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
             np.add.at(L, sample, w * background)
             if by_depth is not None:
                 np.add.at(by_depth[-1], sample, w * background)
+            if terms is not None:
+                branch = (path >> np.uint32(depth)) & np.uint32(1)
+                _add_by_branch(terms, index, branch, sample, w * background)
             break
     out = L.astype(f32)
     if not labels:

@@ -52,6 +52,10 @@ def define() -> type:
         ``ki``, ``Od``, ``Os`` (colours) and ``ka``, ``kd``, ``ks`` (numbers) may be
         textures, evaluated at ``si.uv``; a number read from a texture is the
         luminance of its colour (``mi.luminance``).
+
+        Two components, so that a ``BSDFContext`` can ask for one term alone
+        (the classic integrator's per-term images): 0, the diffuse term
+        (``DiffuseReflection``), and 1, the specular term (``GlossyReflection``).
         """
 
         def __init__(self, props: mi.Properties) -> None:
@@ -74,10 +78,10 @@ def define() -> type:
                 REGISTRY[token] = self
             if self.lobe not in ("phong", "blinn"):
                 raise ValueError(f"classic_phong: lobe must be 'phong' or 'blinn', got {self.lobe!r}")
-            flags = (mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
-                     | mi.BSDFFlags.BackSide)
-            self.m_flags = flags
-            self.m_components = [flags]
+            sides = mi.BSDFFlags.FrontSide | mi.BSDFFlags.BackSide
+            diffuse, glossy = mi.BSDFFlags.DiffuseReflection | sides, mi.BSDFFlags.GlossyReflection | sides
+            self.m_flags = diffuse | glossy
+            self.m_components = [diffuse, glossy]
 
         def eval(self, ctx, si, wo, active=True):
             # Two-sided: mirror both directions when the viewer is below the surface.
@@ -92,8 +96,14 @@ def define() -> type:
             else:
                 cos_lobe = mi.Frame3f.cos_theta(dr.normalize(wi + wo))
             lobe = dr.power(dr.maximum(cos_lobe, 0.0), self.n)
-            value = (_eval1(self.kd, si, active) * _eval3(self.Od, si, active) * N_dot_L
-                     + _eval1(self.ks, si, active) * _eval3(self.Os, si, active) * lobe)
+            diffuse = _eval1(self.kd, si, active) * _eval3(self.Od, si, active) * N_dot_L
+            specular = _eval1(self.ks, si, active) * _eval3(self.Os, si, active) * lobe
+            if ctx.component == 0:  # one component asked for alone (component -1, the default: all)
+                value = diffuse
+            elif ctx.component == 1:
+                value = specular
+            else:
+                value = diffuse + specular
             return dr.select(active & (N_dot_L > 0), value, 0.0)
 
         def sample(self, ctx, si, sample1, sample2, active=True):
@@ -104,7 +114,7 @@ def define() -> type:
             bs.wo = wo
             bs.pdf = mi.warp.square_to_cosine_hemisphere_pdf(wo)
             bs.eta = 1.0
-            bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
+            bs.sampled_type = mi.UInt32(+mi.BSDFFlags.DiffuseReflection)
             bs.sampled_component = mi.UInt32(0)
             value = self.eval(ctx, si, wo, active)
             return bs, dr.select(bs.pdf > 0, value / bs.pdf, 0.0)

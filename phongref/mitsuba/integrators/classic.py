@@ -54,6 +54,16 @@ def define() -> type:
           triangle, or interpolated by Mitsuba's barycentrics) and nothing
           else. These emitters are never sampled as lights: only delta
           emitters (point, directional) are.
+        - ``terms`` (comma-separated names, see ``phongref.native.terms``):
+          each sample also returns each term of the model as three AOVs
+          (``<name>.R/G/B``, after the labels): ``emission``, ``ambient``,
+          ``diffuse_<j>`` and ``specular_<j>`` per light (the BSDF's
+          components 0 and 1 alone, with the light's fatt and shadow ray),
+          ``depth_cue`` (the fog's share; the others dimmed by so),
+          ``reflected`` and ``transmitted`` (Whitted: the camera hit's
+          reflected and refracted subtrees) and ``background``. Flat and
+          Gouraud meshes store each term at their evaluation points too
+          (mesh attributes ``face_t<k>`` / ``vertex_t<k>``).
         """
 
         def __init__(self, props: mi.Properties) -> None:
@@ -78,6 +88,7 @@ def define() -> type:
             self.max_depth = int(props.get("max_depth", 5))
             self.min_weight = float(props.get("min_weight", 1e-4))
             self.label_lights = int(props.get("label_lights", -1))
+            self.term_names = list(filter(None, str(props.get("terms", "")).split(",")))
             self.label_meshes = set(filter(None, str(props.get("label_meshes", "")).split(",")))
             self.baked = {mode: set(filter(None, str(props.get(f"{mode}_meshes", "")).split(",")))
                           for mode in ("flat", "gouraud")}
@@ -98,7 +109,7 @@ def define() -> type:
             return [e for e in scene.emitters()
                     if not mi.has_flag(e.flags(), mi.EmitterFlags.Surface)]
 
-        def _light(self, scene, emitter, si, bsdf, ctx, active):
+        def _light(self, scene, emitter, si, bsdf, ctx, active, parts=False):
             ds, spec = emitter.sample_direction(si, mi.Point2f(0.5), active)
             # A point light exactly at the point has no direction (0/0): it adds nothing, as natively.
             active = active & (ds.pdf != 0) & (ds.dist > 0)
@@ -114,13 +125,22 @@ def define() -> type:
             wo = si.to_local(ds.d)
             f = bsdf.eval(ctx, si, wo, active)
             contrib = f * spec
+            split = []
+            if parts:  # the diffuse and the specular component alone
+                for component in (0, 1):
+                    one = mi.BSDFContext()
+                    one.component = component
+                    split.append(bsdf.eval(one, si, wo, active) * spec)
             # N·L as the two-sided BSDF sees it (N turned towards the viewer).
             sees = active & (mi.Frame3f.cos_theta(wo)
                              * dr.select(mi.Frame3f.cos_theta(si.wi) < 0, -1.0, 1.0) > 0)
             if self.shadows:
                 occluded = scene.ray_test(si.spawn_ray_to(ds.p), active)
                 contrib = dr.select(occluded, 0.0, contrib)
+                split = [dr.select(occluded, 0.0, c) for c in split]
                 sees = dr.select(occluded, False, sees)  # never ~mask: scalar masks are bools
+            if parts:
+                return dr.select(active, contrib, 0.0), sees, [dr.select(active, c, 0.0) for c in split]
             return dr.select(active, contrib, 0.0), sees
 
         def _labels(self, scene, si, valid, seen):
@@ -176,24 +196,39 @@ def define() -> type:
                 value = dr.select(own, getattr(classic, method)(name, si, own), value)
             return value
 
-        def _radiance(self, scene, si, bsdf, valid):
-            """The local model at ``si`` (emission, ambient, lights, depth cueing) and the light labels."""
+        def _radiance(self, scene, si, bsdf, valid, terms=None):
+            """The local model at ``si`` (emission, ambient, lights, depth cueing) and the light labels.
+
+            ``terms``, a dict, receives the local terms by name (see ``terms`` above).
+            """
             ctx = mi.BSDFContext()
             ki = self.attribute(bsdf, "ki", si, valid, 3)
             ka = self.attribute(bsdf, "ka", si, valid, 1)
             Od = self.attribute(bsdf, "Od", si, valid, 3)
-            L = ki + self.Ia * ka * Od
+            ambient = self.Ia * ka * Od
+            L = ki + ambient
+            if terms is not None:
+                terms["emission"], terms["ambient"] = ki, ambient
             seen = {}
             for emitter in self._lights(scene):
-                contrib, sees = self._light(scene, emitter, si, bsdf, ctx, valid)
+                j = int(emitter.id().rsplit("_", 1)[1])  # the light's index, read off the id light_<j>
+                if terms is not None:
+                    contrib, sees, (terms[f"diffuse_{j}"], terms[f"specular_{j}"]) = self._light(
+                        scene, emitter, si, bsdf, ctx, valid, parts=True)
+                else:
+                    contrib, sees = self._light(scene, emitter, si, bsdf, ctx, valid)
                 L += contrib
-                if self.label_lights >= 0:  # the labels' light index is read off the id light_<j>
-                    seen[int(emitter.id().rsplit("_", 1)[1])] = dr.select(valid, sees, False)
+                if self.label_lights >= 0:
+                    seen[j] = dr.select(valid, sees, False)
             if self.depth_cue:
                 dist = dr.norm(si.p - self.eye)
                 w = dr.clip((dist - self.dc_near) / (self.dc_far - self.dc_near), 0.0, 1.0)
                 so = self.dc_s_near + w * (self.dc_s_far - self.dc_s_near)
                 L = so * L + (1.0 - so) * self.dc_colour
+                if terms is not None:
+                    for name in list(terms):
+                        terms[name] = so * terms[name]
+                    terms["depth_cue"] = (1.0 - so) * self.dc_colour
             return L, seen
 
         def _stored(self, scene, si, valid):
@@ -219,15 +254,53 @@ def define() -> type:
             valid = si.is_valid()
             if not dr.is_jit_v(mi.Float) and not valid:
                 # scalar variants: si.bsdf() on a miss would crash.
-                return mi.Spectrum(self.background), True, self._labels(scene, si, False, {})
-            L, seen = self._radiance(scene, si, si.bsdf(ray), valid)
+                return (mi.Spectrum(self.background), True,
+                        self._labels(scene, si, False, {}) + self.term_aovs({}, False))
+            terms = {} if self.term_names else None
+            L, seen = self._radiance(scene, si, si.bsdf(ray), valid, terms)
             if self.baked["flat"] or self.baked["gouraud"]:
                 own, stored = self._stored(scene, si, valid)
                 L = dr.select(own, stored, L)
                 # Their lights' visibility was decided at the evaluation points, not here.
                 seen = {j: dr.select(own, False, s) for j, s in seen.items()}
+                if terms is not None:
+                    self._stored_terms(scene, si, valid, terms)
             L = dr.select(valid, L, self.background)
-            return mi.Spectrum(L), True, self._labels(scene, si, valid, seen)
+            return mi.Spectrum(L), True, self._labels(scene, si, valid, seen) + self.term_aovs(terms, valid)
+
+        def term_aovs(self, terms, valid):
+            """The terms as AOVs, three per name of ``term_names`` (0 where a term is missing)."""
+            if not self.term_names:
+                return []
+            out = []
+            for name in self.term_names:
+                if name == "background":
+                    value = dr.select(valid, mi.Color3f(0.0), self.background)
+                else:
+                    value = dr.select(valid, mi.Color3f(terms.get(name, 0.0)), mi.Color3f(0.0))
+                out += [mi.Float(value[k]) for k in range(3)]
+            return out
+
+        def _stored_terms(self, scene, si, valid, terms):
+            """Where a camera ray hits a flat or Gouraud mesh: each term as stored at its evaluation
+            points."""
+            for shape in scene.shapes():
+                mode = "flat" if shape.id() in self.baked["flat"] else (
+                    "gouraud" if shape.id() in self.baked["gouraud"] else None)
+                if mode is None:
+                    continue
+                if dr.is_jit_v(mi.Float):
+                    own = valid & (si.shape == mi.ShapePtr(shape))
+                else:
+                    own = bool(valid) and si.shape is not None and si.shape.id() == shape.id()
+                    if not own:
+                        continue
+                prefix = "face" if mode == "flat" else "vertex"
+                for k, name in enumerate(self.term_names):
+                    if name in ("background", "reflected", "transmitted"):
+                        continue
+                    stored = shape.eval_attribute_3(f"{prefix}_t{k}", si, own)
+                    terms[name] = dr.select(own, stored, mi.Color3f(terms.get(name, 0.0)))
 
         def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
             # The base class's render re-enters this override once (the binding dispatches
@@ -258,26 +331,44 @@ def define() -> type:
             for shape in scene.shapes():
                 for mode, attribute in (("flat", "face_color"), ("gouraud", "vertex_color")):
                     if shape.id() in self.baked[mode]:
-                        values = self._evaluate_points(scene, shape, mode)
-                        if shape.has_attribute(attribute):
-                            params = mi.traverse(shape)
-                            params[attribute] = type(params[attribute])(values)
-                            params.update()
-                        else:  # a mesh loaded from a PLY file without it
-                            shape.add_attribute(attribute, 3, mi.Float(values) if dr.is_jit_v(mi.Float)
-                                                else values.tolist())
+                        values, terms = self._evaluate_points(scene, shape, mode)
+                        self._store(shape, attribute, values)
+                        prefix = attribute.split("_")[0]
+                        for k, name in enumerate(self.term_names):
+                            self._store(shape, f"{prefix}_t{k}", terms.get(name, np.zeros_like(values)))
+
+        @staticmethod
+        def _store(shape, attribute, values):
+            """Set (or add) the mesh attribute ``attribute`` to interleaved RGB ``values``."""
+            if shape.has_attribute(attribute):
+                params = mi.traverse(shape)
+                params[attribute] = type(params[attribute])(values)
+                params.update()
+            else:  # a mesh loaded from a PLY file without it, or a term's
+                shape.add_attribute(attribute, 3, mi.Float(values) if dr.is_jit_v(mi.Float)
+                                    else values.tolist())
 
         def _evaluate_points(self, scene, mesh, mode):
-            """The model at a mesh's centroids (flat) or vertices (Gouraud): interleaved RGB, float32."""
+            """The model at a mesh's centroids (flat) or vertices (Gouraud): interleaved RGB, float32,
+            and with ``term_names`` each local term the same way (a dict by name)."""
             count = mesh.face_count() if mode == "flat" else mesh.vertex_count()
             if dr.is_jit_v(mi.Float):
-                L = self._radiance_at(scene, mesh, mode, dr.arange(mi.UInt32, count))
-                return np.array(dr.ravel(L), dtype=np.float32)
+                terms = {} if self.term_names else None
+                L = self._radiance_at(scene, mesh, mode, dr.arange(mi.UInt32, count), terms)
+                flat = {name: np.array(dr.ravel(mi.Color3f(v) + dr.zeros(mi.Color3f, count)),
+                                       dtype=np.float32) for name, v in (terms or {}).items()}
+                return np.array(dr.ravel(L), dtype=np.float32), flat
             # scalar variants: one point at a time
-            return np.array([list(self._radiance_at(scene, mesh, mode, index)) for index in range(count)],
-                            dtype=np.float32).ravel()
+            rows, per_term = [], {}
+            for index in range(count):
+                terms = {} if self.term_names else None
+                rows.append(list(self._radiance_at(scene, mesh, mode, index, terms)))
+                for name, v in (terms or {}).items():
+                    per_term.setdefault(name, []).append(list(mi.Color3f(v)))
+            return (np.array(rows, dtype=np.float32).ravel(),
+                    {name: np.array(v, dtype=np.float32).ravel() for name, v in per_term.items()})
 
-        def _radiance_at(self, scene, mesh, mode, index):
+        def _radiance_at(self, scene, mesh, mode, index, terms=None):
             if dr.is_jit_v(mi.Float):
                 si = dr.zeros(mi.SurfaceInteraction3f, dr.width(index))
             else:
@@ -302,13 +393,14 @@ def define() -> type:
             si.p, si.n, si.t = p, n, 0.0
             si.sh_frame = mi.Frame3f(n)
             si.wi = si.to_local(dr.normalize(self.eye - p))
-            L, _ = self._radiance(scene, si, mesh.bsdf(), True)
+            L, _ = self._radiance(scene, si, mesh.bsdf(), True, terms)
             return L
 
         def aov_names(self):
-            if self.label_lights < 0:
-                return []
-            return ["obj", "prim"] + [f"sees_{j}" for j in range(self.label_lights)]
+            names = []
+            if self.label_lights >= 0:
+                names = ["obj", "prim"] + [f"sees_{j}" for j in range(self.label_lights)]
+            return names + [f"{name}.{c}" for name in self.term_names for c in "RGB"]
 
         def to_string(self):
             return f"ClassicIntegrator[Ia={self.Ia}, shadows={self.shadows}, depth_cue={self.depth_cue}]"

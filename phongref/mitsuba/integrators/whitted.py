@@ -108,12 +108,27 @@ def sample_whitted(integrator, scene, ray, active):
     w = dr.full(mi.Color3f, 1.0, width)
     path = dr.full(mi.UInt32, 1, width)
     rays = mi.Ray3f(ray)
+    terms = {} if integrator.term_names else None  # the camera hit's local terms (depth 0)
+    subtrees = [dr.zeros(mi.Color3f, width), dr.zeros(mi.Color3f, width)]  # reflected, transmitted
+    first_valid = mi.Bool(False)
+
+    def add_to_subtree(value, branch):
+        # Each ray's gain to its camera sample's reflected (branch 0) or transmitted subtree.
+        for b in (0, 1):
+            dr.scatter_reduce(dr.ReduceOp.Add, subtrees[b], value, sample, active=(branch == b))
+
     for depth in range(integrator.max_depth + 1):
         si = scene.ray_intersect(rays, True)
         valid = si.is_valid()
         bsdf = si.bsdf(rays)
-        local, seen = integrator._radiance(scene, si, bsdf, valid)
-        dr.scatter_reduce(dr.ReduceOp.Add, L, dr.select(valid, local, background) * w, sample)
+        local, seen = integrator._radiance(scene, si, bsdf, valid, terms if depth == 0 else None)
+        gained = dr.select(valid, local, background) * w
+        dr.scatter_reduce(dr.ReduceOp.Add, L, gained, sample)
+        if terms is not None:
+            if depth == 0:
+                first_valid = valid
+            else:
+                add_to_subtree(gained, (path >> (depth - 1)) & 1)
         if labels:
             obj, prim = integrator.object_labels(scene, si, valid)
             bits = mi.UInt32(0)
@@ -148,13 +163,18 @@ def sample_whitted(integrator, scene, ray, active):
             sample, path = dr.concat([sa, sb]), dr.concat([pa, pb])
         if depth + 1 > integrator.max_depth:  # too deep: the background, weighted
             dr.scatter_reduce(dr.ReduceOp.Add, L, background * w, sample)
+            if terms is not None:
+                add_to_subtree(background * w, (path >> depth) & 1)
             break
-        dr.eval(L, tree, rays, w, sample, path)
-    dr.eval(L, tree)  # scattered into: evaluate before anything reads them
+        dr.eval(L, tree, rays, w, sample, path, subtrees)
+    dr.eval(L, tree, subtrees)  # scattered into: evaluate before anything reads them
     aovs = []
     if labels:
         aovs = [first_obj, mi.Float(tree % _LABEL_MODULUS)] + [
             mi.Float(dr.select(first_seen.get(j, False), 1.0, 0.0)) for j in range(integrator.label_lights)]
+    if terms is not None:
+        terms["reflected"], terms["transmitted"] = subtrees
+        aovs += integrator.term_aovs(terms, first_valid)
     return mi.Spectrum(L), True, aovs
 
 
@@ -165,21 +185,30 @@ def _sample_scalar(integrator, scene, ray, active, dr, mi):
     L = mi.Color3f(0.0)
     tree = 0
     first_obj, first_seen = -1.0, {}
+    terms = {} if integrator.term_names else None
+    subtrees = [mi.Color3f(0.0), mi.Color3f(0.0)]  # reflected, transmitted
+    first_valid = False
     stack = [(mi.Ray3f(ray), mi.Color3f(1.0), 1, 0)]
     while stack:
         rays, w, path, depth = stack.pop()
         if depth > integrator.max_depth:
             L += background * w
+            subtrees[(path >> (depth - 1)) & 1] += background * w
             continue
         si = scene.ray_intersect(rays)
         valid = bool(si.is_valid())
         if not valid:
-            L += background * w
+            gained = background * w
             seen = {}
         else:
             bsdf = si.bsdf(rays)
-            local, seen = integrator._radiance(scene, si, bsdf, valid)
-            L += local * w
+            local, seen = integrator._radiance(scene, si, bsdf, valid, terms if depth == 0 else None)
+            gained = local * w
+        L += gained
+        if depth == 0:
+            first_valid = valid
+        else:
+            subtrees[(path >> (depth - 1)) & 1] += gained
         if labels:
             obj, prim = integrator.object_labels(scene, si, valid) if valid else (-1.0, -1.0)
             bits = sum(1 << j for j, s in seen.items() if bool(s))
@@ -197,4 +226,7 @@ def _sample_scalar(integrator, scene, ray, active, dr, mi):
     if labels:
         aovs = [mi.Float(first_obj), mi.Float(tree % _LABEL_MODULUS)] + [
             mi.Float(1.0 if bool(first_seen.get(j, False)) else 0.0) for j in range(integrator.label_lights)]
+    if terms is not None:
+        terms["reflected"], terms["transmitted"] = subtrees
+        aovs += integrator.term_aovs(terms, first_valid)
     return mi.Spectrum(L), True, aovs

@@ -176,3 +176,18 @@ def test_terms_in_mitsubas_scalar_variant(name):
     assert np.abs(sum_terms(other) - image).max() <= 1e-6 * image.max()
     for term in native:
         assert np.abs(native[term] - other[term]).max() <= 1e-5 * image.max(), term
+
+
+def test_each_report_row_has_its_strip_of_terms(tmp_path):
+    from phongref.report.report import build_report
+
+    page, passed = build_report(tmp_path / "rep", ["multiple_lights", "emissive"], galleries=False,
+                                problems_page=False)
+    html = page.read_text(encoding="utf-8")
+    assert passed
+    for label in ("ambient", "diffuse, light 0", "specular, light 2"):
+        assert f"{label}<br>" in html
+    assert "Zero in both: emission, background" in html  # multiple_lights has no emitter, no sky
+    assert html.count('class="term worst"') == 2  # one outlined term per row
+    pngs = list((tmp_path / "rep").rglob("*-term-*-mitsuba.png"))
+    assert len(pngs) == len(list((tmp_path / "rep").rglob("*-term-*-native.png"))) >= 8

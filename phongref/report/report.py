@@ -27,6 +27,7 @@ from phongref.report.publish import (
     publish,
     render_template,
 )
+from phongref.report.terms import term_strip
 from phongref.scene import Scene
 
 __all__ = ["build_report", "write_gallery", "write_problems"]
@@ -69,7 +70,7 @@ def _scene_text(scene: Scene) -> str:
         return "(no scene file)"
 
 
-def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int) -> dict:
+def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int, variant: str | None = None) -> dict:
     slug = _slug(index, c.name)
     d = run_dir / "setups"
     d.mkdir(exist_ok=True)
@@ -94,6 +95,7 @@ def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int) -> dict
         "native": f"{rel}-native.png", "mitsuba": f"{rel}-mitsuba.png", "diff": f"{rel}-diff.png",
         "ssim": f"{rel}-ssim.png", "flip": f"{rel}-flip.png",
         "diff_max": diff_max, "ssim_min": ssim_min,
+        "strip": term_strip(d, slug, f"{run_dir.name}/setups/", scene, variant),
     }
 
 
@@ -117,7 +119,7 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
         rows = []
         for i, (name, scene) in enumerate(entries):
             c = compare_setup(name, against="mitsuba", scene=scene, variant=variant)
-            rows.append(_setup_files(run_dir, c, scene, i))
+            rows.append(_setup_files(run_dir, c, scene, i, variant))
             advance(name)
         figures = gallery.build_gallery(run_dir / "gallery", keys, "linear", 128, 4, variant, advance)
         if figures:

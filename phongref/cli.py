@@ -250,6 +250,8 @@ def _fmt_row(c) -> str:
 
 def _against(item: str, against: str | None, resized: bool) -> str:
     """What a compared item is measured against: the flag, or the stored reference where one fits."""
+    if against == "povray":
+        return "povray"
     if against == "reference":
         if not setups.is_setup(item):
             raise PhongrefError(f"{item}: a scene file has no stored reference; use --against mitsuba")
@@ -260,6 +262,28 @@ def _against(item: str, against: str | None, resized: bool) -> str:
     if against == "mitsuba" or resized or not setups.is_setup(item):
         return "mitsuba"
     return "reference"
+
+
+def _povray_plan(items: list[str], plan: list, named: bool) -> tuple[list[str], list, list[tuple[str, str]]]:
+    """``--against povray``: POV-Ray must be installed; a scene it cannot render exactly is an error
+    where it was named, and skipped with its reason where every setup is compared."""
+    from phongref.povray import check_exportable, refusals, require_povray
+
+    try:
+        require_povray()
+    except PhongrefError as exc:
+        raise PhongrefError(f"{exc}: the comparison against POV-Ray is skipped") from None
+    kept_items, kept, skipped = [], [], []
+    for item, entry in zip(items, plan, strict=True):
+        found = refusals(entry[1])
+        if found and named:
+            check_exportable(entry[1])  # one line naming the file, the key and why
+        if found:
+            skipped.append((entry[0], f"{found[0].key}: {found[0].reason}"))
+        else:
+            kept_items.append(item)
+            kept.append(entry)
+    return kept_items, kept, skipped
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -278,6 +302,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
             raise PhongrefError(f"--width/--height: a comparison needs at least {MIN_SIDE}x{MIN_SIDE} "
                                 f"pixels (SSIM's smallest window), got {r.width}x{r.height}")
         plan.append((name, scene, _against(item, args.against, resized)))
+    skipped: list[tuple[str, str]] = []
+    if args.against == "povray":
+        items, plan, skipped = _povray_plan(items, plan, named=bool(args.names))
     results = []
     with progress_bar("comparing", len(plan)) as advance:
         for item, (name, scene, against) in zip(items, plan, strict=True):
@@ -297,6 +324,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         kinds = sorted({c.against for c in results})
         payload = {"against": kinds[0] if len(kinds) == 1 else "mixed", "mitsuba_variant": variant,
                    "passed": passed, "results": [c.as_dict() for c in results]}
+        if args.against == "povray":
+            payload |= {"against": "povray", "skipped": [{"name": n, "reason": why} for n, why in skipped]}
         print(json.dumps(_json_safe(payload), indent=2))
     else:
         print(f"{'setup':<28} {'SSIM':>8} {'PSNR dB':>8} {'max err':>10} {'ΔE2000':>9} {'FLIP':>9} "
@@ -305,10 +334,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
             print(_fmt_row(c))
             for check in c.failures:
                 print(f"    {check.describe()}")
+        for n, why in skipped:
+            print(f"{printable(n):<28} skipped: POV-Ray cannot render it exactly ({printable(why)})")
         n_fail = sum(not c.passed for c in results)
-        kinds = sorted({c.against for c in results})
+        kinds = sorted({c.against for c in results}) or [args.against]
         print(f"{len(results) - n_fail} passed, {n_fail} failed (against {' and '.join(kinds)}"
-              + (f", Mitsuba {variant}" if variant else "") + ")")
+              + (f", Mitsuba {variant}" if variant else "")
+              + (f", {len(skipped)} skipped" if skipped else "") + ")")
     return EXIT_OK if passed else EXIT_FAIL
 
 
@@ -381,6 +413,63 @@ def cmd_check(args: argparse.Namespace) -> int:
         if page:
             print(f"wrote {printable(page)}")
     return EXIT_OK if result.passed else EXIT_FAIL
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``phongref sweep SCENE --param KEY=VALUES … -o DIR``: the grid of cells, on Dask, as a page."""
+    import shlex
+
+    from phongref.sweep import plan_sweep, run_sweep
+    from phongref.sweep.execute import SCHEDULER_ENV, scheduler_address
+
+    scheduler = scheduler_address(args.scheduler)
+    if args.workers is not None:
+        if args.workers < 0:
+            raise PhongrefError(f"--workers: must be 0 (this process) or more, got {args.workers}")
+        if scheduler:
+            via = "--scheduler" if args.scheduler else f"${SCHEDULER_ENV}"
+            raise PhongrefError(f"--workers: sizes the local cluster; the cluster at {scheduler} ({via}) "
+                                "has its own workers")
+    # Everything is checked (every cell's scene parsed) before a cluster starts.
+    plan = plan_sweep(args.scene, args.param, args.output, args.renderer, args.metric, args.encoding)
+    command = shlex.join(["phongref", "sweep", args.scene, *(f"--param={p}" for p in args.param),
+                          "--renderer", args.renderer, "-o", args.output])
+    executor = "local" if args.workers == 0 else "dask"
+    result = run_sweep(plan, executor, scheduler=scheduler, workers=args.workers or None, command=command)
+    if result.skipped < len(plan.tasks):
+        rate = (len(plan.tasks) - result.skipped) / result.seconds
+        failed = f", {len(result.failed)} failed" if result.failed else ""
+        print(f"{len(plan.tasks)} cells: {result.rendered} rendered by {result.where} in "
+              f"{result.seconds:.1f} s ({rate:.2f} cells/s){failed}, {result.skipped} already in "
+              f"{printable(str(plan.out))}/")
+    else:
+        print(f"{len(plan.tasks)} cells: all already in {printable(str(plan.out))}/, nothing rendered")
+    for r in result.failed:
+        print(f"cell {printable(r['label'])}: {printable(r.get('error', ''))}", file=sys.stderr)
+    for r in result.comparisons_failed:
+        why = "; ".join(r.get("failures", []))
+        print(f"cell {printable(r['label'])}: comparison FAILS: {printable(why)}")
+    n_failed = len(result.failed)
+    print(f"wrote {printable(str(result.page))}"
+          + (f" ({n_failed} cell{'s' if n_failed > 1 else ''} failed)" if n_failed else ""))
+    return EXIT_FAIL if result.failed or result.comparisons_failed else EXIT_OK
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """``phongref export SCENE --povray -o scene.pov``: the scene for POV-Ray, exactly or refused."""
+    from phongref.povray import write_pov
+
+    if Path(args.output).suffix.lower() != ".pov":
+        raise PhongrefError(f"-o {printable(args.output)}: a POV-Ray scene is written as .pov")
+    name, scene = setups.resolve(args.scene)
+    out = write_pov(scene, args.output)
+    r = scene.render
+    k = r.strata
+    print(f"wrote {printable(out)}")
+    print(f"render it with: povray +I{printable(out.name)} +O{printable(out.stem)}.exr +FE File_Gamma=1.0 -A "
+          f"+W{r.width * k} +H{r.height * k}"
+          + (f"  (then the mean of each {k}x{k} block: {r.spp} spp)" if k > 1 else ""))
+    return EXIT_OK
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -532,9 +621,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="compare native renders with Mitsuba (exit 1 on a failure)")
     p.add_argument("names", nargs="*", help="setups and scene files (default: every setup)")
-    p.add_argument("--against", choices=("reference", "mitsuba"), default=None,
-                   help="the stored reference images, or a fresh Mitsuba render compared sample by "
-                        "sample with labels (default: the reference for a setup at its own size, "
+    p.add_argument("--against", choices=("reference", "mitsuba", "povray"), default=None,
+                   help="the stored reference images, a fresh Mitsuba render compared sample by "
+                        "sample with labels, or POV-Ray's render of the exported scene compared sample "
+                        "by sample within half-float rounding (setups POV-Ray cannot render exactly are "
+                        "skipped unless named) (default: the reference for a setup at its own size, "
                         "else Mitsuba)")
     p.add_argument("--width", type=int)
     p.add_argument("--height", type=int)
@@ -615,6 +706,45 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=int)
     p.set_defaults(func=cmd_raytree)
 
+    p = sub.add_parser("sweep", help="render a scene over a grid of parameter values (on Dask) as a gallery "
+                                     "page with a heat map",
+                       description="Sweep numeric keys of a scene over the full grid of their "
+                                   "values. Each cell is one task on a Dask cluster (a local one of worker "
+                                   "processes by default), written into DIR/cells/ whole or not at all; a "
+                                   "rerun renders only the cells not yet there. Exit 1 if a cell fails (or, "
+                                   "with --renderer both, a comparison fails).")
+    p.add_argument("scene", help="built-in setup name or path to a TOML scene")
+    p.add_argument("--param", action="append", required=True, metavar="KEY=VALUES",
+                   help="a numeric key by its dotted TOML path (materials.m.kd, lights[0].intensity, "
+                        "materials.m.Od[1]; a scalar for a whole array sets every component) and its values: "
+                        "START:STOP:COUNT (inclusive) or a comma list; repeat for more dimensions (the "
+                        "first along the columns, the second along the rows, further ones as more grids)")
+    p.add_argument("--renderer", choices=("native", "mitsuba", "both"), default="native",
+                   help="native (default), mitsuba, or both, compared label-aware as 'phongref compare' does")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="the sweep's folder (DIR/index.html)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
+                        "$DASK_SCHEDULER_ADDRESS, else a local cluster); its workers must share DIR's "
+                        "file system")
+    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: the cores); "
+                                               "0: no cluster, the cells one after another in this process")
+    p.add_argument("--metric", help="what the heat map shows (default: mean_luminance, or max_rel with "
+                                    "--renderer both)")
+    p.add_argument("--encoding", choices=ENCODINGS, default="srgb", help="the cells' PNGs (default: srgb)")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("export", help="write a setup or scene file for another renderer (POV-Ray 3.7), "
+                                      "exactly or not at all",
+                       description="Write SCENE as a POV-Ray 3.7 scene file that renders the same values "
+                                   "(up to rounding). A scene POV-Ray cannot express exactly (depth cueing, "
+                                   "Gouraud shading, bitmaps, ...) is refused with one line naming the key "
+                                   "and why (docs/design.md, \"POV-Ray\").")
+    p.add_argument("scene", help="built-in setup name or path to a TOML scene")
+    p.add_argument("--povray", action="store_true", required=True,
+                   help="POV-Ray 3.7 scene description language (the only format so far)")
+    p.add_argument("-o", "--output", required=True, help="the .pov file to write")
+    p.set_defaults(func=cmd_export)
+
     p = sub.add_parser("show", help="print a built-in setup's TOML (e.g. to render it in another renderer)")
     p.add_argument("name", help="built-in setup name (see 'phongref list')")
     p.set_defaults(func=cmd_show)
@@ -637,7 +767,7 @@ def _preload(args: argparse.Namespace) -> None:
     modules = list(interrupts.CORE_MODULES)
     if args.command not in ("list", "show", "doctor"):
         modules += interrupts.IMAGE_MODULES
-    if args.command not in ("list", "show", "doctor", "render"):
+    if args.command not in ("list", "show", "doctor", "render", "export"):
         modules += interrupts.COMPARE_MODULES
     interrupts.preload(modules)
 

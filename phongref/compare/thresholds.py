@@ -18,7 +18,8 @@ from phongref.scene import is_texture
 
 __all__ = ["Threshold", "Check", "Judged", "DEFAULTS", "OVERRIDES", "SCENE_OVERRIDES", "scene_traits",
            "IDIFF_FAIL", "thresholds_for",
-           "evaluate", "INDEPENDENT_FAIL", "AA_RADIUS", "INDEPENDENT", "INDEPENDENT_MIN_SIDE"]
+           "evaluate", "INDEPENDENT_FAIL", "AA_RADIUS", "INDEPENDENT", "INDEPENDENT_MIN_SIDE",
+           "HALF_ROUNDING", "povray_thresholds"]
 
 #: idiff's per-pixel ``-fail`` level (linear, largest channel): a pixel over it
 #: counts towards ``fail_percent``.
@@ -407,3 +408,75 @@ INDEPENDENT: dict[str, Threshold] = {t.metric: t for t in (
 #: antialiasing differences approach the thresholds above.
 INDEPENDENT_MIN_SIDE = 48
 
+
+
+# --------------------------------------------------------------------------
+# ``phongref compare --against povray``: POV-Ray's render of the exported scene
+#
+# POV-Ray traces the same rays (one through each stratum centre) in double
+# precision, but writes its image as OpenEXR half floats: 11 significant bits,
+# so a value v comes back rounded by up to 2^-11·v (2.4e-4 near 0.7). A sample
+# is explained when it differs by at most that rounding plus FLOAT_SLACK of the
+# maximum (phongref.compare.povray); POV-Ray gives no labels, so the samples it
+# decides differently at silhouettes and shadow edges are bounded by their share
+# (measured on every exportable setup at 48x36 1 spp, 64x48 4 spp, 97x61 9 spp,
+# their own size and 512x384 samples; docs/design.md, "POV-Ray").
+
+#: The largest relative rounding of a half float (10 stored mantissa bits).
+HALF_ROUNDING = 2.0 ** -11
+
+#: Share of all samples (%) that half-float rounding may leave unexplained.
+POVRAY_EDGE_PERCENT = 0.5
+#: Unexplained samples off every native label boundary, per sample (one always allowed).
+POVRAY_OFF_EDGE_SHARE = 2e-5
+
+
+def povray_thresholds(peak: float, samples: int) -> list[Threshold]:
+    """The checks of a comparison with POV-Ray: half-float pixel thresholds and the sample checks.
+
+    ``peak`` is POV-Ray's largest sample value, ``samples`` the number of samples compared.
+    """
+    bound = HALF_ROUNDING + DEFAULTS["max_rel"].value
+    half = (f"POV-Ray writes half floats, which round a value v by up to 2^-11·v "
+            f"(2.4e-4 near 0.7), plus the {DEFAULTS['max_rel'].value:g} of float32 rounding")
+    allowed = max(1, math.ceil(POVRAY_OFF_EDGE_SHARE * samples))
+    overrides = {
+        "max_rel": (bound, f"max |native - POV-Ray| over POV-Ray's maximum: {half}"),
+        "max_abs": (max(DEFAULTS["max_abs"].value, bound * peak),
+                    f"no pixel off by more than half-float rounding of the brightest value "
+                    f"({peak:.4g}): {half}"),
+        "fail_percent": (100.0, f"half-float rounding exceeds idiff's {IDIFF_FAIL:g} fail level at almost "
+                                "every pixel; the two sample checks bound the samples it does not explain"),
+        "psnr": (-20 * math.log10(HALF_ROUNDING),
+                 "half-float rounding of every value up to 1 by its largest, 2^-11, gives 66.2 dB"),
+        # The display metrics see the rounding through sRGB (steep near black) and their own nonlinear
+        # colour spaces: measured over the exportable setups at 48x36 1 spp to their own size.
+        "delta_e_mean": (0.02, "half-float rounding alone: measured up to 0.0091 (teapot at 48x36, 1 spp), "
+                               "far below the ΔE2000 of 1 that is just noticeable"),
+        "delta_e_p99": (0.1, "half-float rounding alone: measured up to 0.031 (texture_checkerboard at "
+                             "48x36, 1 spp) in the worst percent of pixels"),
+        "flip_mean": (3e-3, "half-float rounding alone: measured up to 1.3e-3 (ambient at 97x61, 9 spp: "
+                            "FLIP raises small colour differences to a power below 1, so flat regions count "
+                            "most)"),
+    }
+    out = []
+    for metric, t in DEFAULTS.items():
+        if metric in overrides:
+            value, reason = overrides[metric]
+            t = Threshold(metric, t.op, value, f"{reason} (POV-Ray; default {format_number(t.value)})")
+        out.append(t)
+    out.append(Threshold(
+        "povray_edge_percent", "<=", POVRAY_EDGE_PERCENT,
+        "share of samples (%) whose difference half-float rounding does not explain: POV-Ray gives no "
+        "labels, and a sample within rounding of a silhouette or shadow edge falls either way (measured up "
+        "to 0.344 %: attenuation_inverse_square at 97x61, 9 spp, where the near rectangle's edge lies "
+        "exactly on a column of samples; <= 0.012 % elsewhere); a wrong coefficient or light leaves most "
+        "samples unexplained"))
+    out.append(Threshold(
+        "povray_off_edge", "<=", allowed,
+        f"unexplained samples off every label boundary of the native render: at most "
+        f"{POVRAY_OFF_EDGE_SHARE:g} of the {samples} samples, rounded up; POV-Ray's shadow rays start at the "
+        "hit point and ignore blockers within 1e-3, and slip through shared mesh edges (measured: 2 of "
+        "196 608 samples of teapot at 512x384 samples, 1 of 53 253 of mesh_shadows at 97x61, 9 spp); a "
+        "model error moves whole regions"))
+    return out

@@ -39,8 +39,9 @@ __all__ = ["AGAINST", "Comparison", "EdgeFlips", "compare_images", "compare_samp
            "edge_flips"]
 
 #: What a native render can be compared with: the stored Mitsuba reference
-#: image (reference/images) or a fresh Mitsuba render.
-AGAINST = ("reference", "mitsuba")
+#: image (reference/images), a fresh Mitsuba render, or a POV-Ray render of the
+#: exported scene (phongref.compare.povray).
+AGAINST = ("reference", "mitsuba", "povray")
 
 
 @dataclass(frozen=True)
@@ -278,7 +279,9 @@ def compare_setup(name: str, against: str = "reference", scene: Scene | None = N
     and compared pixel by pixel with ``reference/images/NAME.exr``; with
     ``"mitsuba"`` Mitsuba renders the same scene now, both renderers keep
     every sample with its labels, and the comparison is label-aware
-    (:func:`compare_samples`).
+    (:func:`compare_samples`); with ``"povray"`` POV-Ray renders the exported
+    scene and the samples are compared within half-float rounding
+    (:func:`phongref.compare.povray.compare_povray`).
     """
     scene = scene or setups.load(name)
     r = scene.render
@@ -308,6 +311,10 @@ def compare_setup(name: str, against: str = "reference", scene: Scene | None = N
                                 f"{native.shape[0]}; compare other sizes with --against mitsuba")
         return compare_images(name, native, other, against,
                               {"native": t1 - t0, against: time.perf_counter() - t1}, scene, sensitivity)
+    if against == "povray":  # sample by sample, within half-float rounding
+        from phongref.compare.povray import compare_povray
+
+        return compare_povray(name, scene)
     from phongref.mitsuba.render import render_mitsuba_samples
     from phongref.native import render_samples
 

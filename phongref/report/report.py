@@ -20,6 +20,7 @@ from phongref.compare.thresholds import IDIFF_FAIL
 from phongref.image import write_png
 from phongref.progress import progress_bar
 from phongref.report import gallery, problems
+from phongref.report.povray_column import povray_cell, povray_status
 from phongref.report.publish import (
     colourbar_css,
     environment_info,
@@ -115,11 +116,15 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
     demo_keys = list(problems.DEMOS) if problems_page else []
     total = len(entries) + gallery.gallery_count(keys) + len(demo_keys)
     t0 = time.perf_counter()
+    pov = povray_status()
     with publish(out_dir) as (run_dir, write_page), progress_bar("report", total) as advance:
         rows = []
         for i, (name, scene) in enumerate(entries):
             c = compare_setup(name, against="mitsuba", scene=scene, variant=variant)
             rows.append(_setup_files(run_dir, c, scene, i, variant))
+            slug = rows[-1]["anchor"]  # the POV-Ray column: its render and verdict, or why not
+            rows[-1]["povray"] = povray_cell(run_dir / "setups", f"{run_dir.name}/setups/{slug}", slug, name,
+                                             scene, pov["available"])
             advance(name)
         figures = gallery.build_gallery(run_dir / "gallery", keys, "linear", 128, 4, variant, advance)
         if figures:
@@ -129,9 +134,10 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
         if demos:
             write_page_to(run_dir / "problems" / "index.html",
                           _problems_html(demos, variant, prefix="", back="../../index.html"))
-        rows.sort(key=lambda r: r["passed"])  # failures first, stable otherwise
+        rows.sort(key=lambda r: r["passed"] and (r["povray"] or {}).get("passed", True))  # failures first
         n_fail = (sum(not r["passed"] for r in rows) + sum(not f["passed"] for f in figures)
-                  + sum(not d["passed"] for d in demos))
+                  + sum(not d["passed"] for d in demos)
+                  + sum(not (r["povray"] or {}).get("passed", True) for r in rows))
         html = render_template(
             "report.html.j2", rows=rows, env=environment_info(variant), n_fail=n_fail,
             figures=[{"key": f["key"], "passed": f["passed"]} for f in figures],
@@ -139,7 +145,7 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
             problems_page=f"{run_dir.name}/problems/index.html" if demos else None,
             demos=[{"key": d["key"], "title": d["title"], "passed": d["passed"]} for d in demos],
             diff_bar=colourbar_css(DIFF_CMAP), ssim_bar=colourbar_css(SSIM_CMAP),
-            idiff_fail=IDIFF_FAIL, elapsed=f"{time.perf_counter() - t0:.1f} s")
+            idiff_fail=IDIFF_FAIL, elapsed=f"{time.perf_counter() - t0:.1f} s", povray=pov)
         write_page(html)
     return Path(out_dir) / "index.html", n_fail == 0
 

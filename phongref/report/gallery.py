@@ -96,34 +96,56 @@ class Figure:
         return all(c.passed for c in self.comparisons)
 
 
-def _scene(name: str, Ia: float, mat: dict, size: int, spp: int) -> Scene:
-    return parse_scene({
-        "description": name,
+def _scene_data(Ia: float, mat: dict, size: int, spp: int) -> dict:
+    """One sphere of the lecture's figures as scene data (the TOML's tables)."""
+    return {
         "render": {"width": size, "height": size, "spp": spp},
         "camera": CAMERA,
         "ambient": [Ia] * 3,
         "lights": [{"type": "directional", "direction": LIGHT_DIRECTION, "intensity": [1.0, 1.0, 1.0]}],
         "materials": {"sphere": mat},
         "objects": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "sphere"}],
-    }, f"<gallery {name}>")
+    }
+
+
+#: The lecture's three sphere figures as sweeps (phongref.sweep): Ia, the material the swept keys
+#: start from, and the swept keys with their values (the first along the columns, the second the rows).
+SWEEPS = {
+    "kd": (0.0, {}, (("materials.sphere.kd", (0.4, 0.55, 0.7, 0.85, 1.0)),)),
+    "ka": (1.0, {"kd": 0.4}, (("materials.sphere.ka", (0.0, 0.15, 0.30, 0.45, 0.60)),)),
+    "specular": (1.0, {"ka": 0.1, "kd": 0.45}, (("materials.sphere.n", (3.0, 5.0, 10.0, 27.0, 200.0)),
+                                                ("materials.sphere.ks", (0.1, 0.25, 0.5)))),
+}
+
+
+def _name_and_label(key: str, values: tuple[float, ...]) -> tuple[str, str]:
+    """A sphere's name (its thresholds go by it) and its caption."""
+    if key == "kd":
+        return f"diffuse_kd{values[0]:g}", f"kd = {values[0]:g}"
+    if key == "ka":
+        return f"ambient_ka{values[0]:g}", f"ka = {values[0]:.2f}"
+    n, ks = values
+    return f"specular_n{n:g}_ks{ks:g}", f"n = {n:g}, ks = {ks:g}"
+
+
+def _sweep_spheres(key: str, size: int, spp: int) -> list[Sphere]:
+    """The spheres of a figure of :data:`SWEEPS`: the cells of its grid, row by row."""
+    from phongref.sweep import Param, build_grid
+
+    Ia, mat, swept = SWEEPS[key]
+    _, cells = build_grid(_scene_data(Ia, mat, size, spp), [Param.of(k, v) for k, v in swept])
+    spheres = []
+    for cell in cells:
+        name, label = _name_and_label(key, tuple(float(v) for v in cell.values))
+        spheres.append(Sphere(name, label, cell.row, cell.col,
+                              parse_scene({"description": name, **cell.data}, f"<gallery {name}>")))
+    return spheres
 
 
 def figure_spheres(key: str, size: int = 128, spp: int = 4) -> list[Sphere]:
-    """The spheres of figure ``key`` ("kd", "ka" or "specular")."""
-    if key == "kd":
-        return [Sphere(f"diffuse_kd{kd:g}", f"kd = {kd:g}", 0, i,
-                       _scene(f"diffuse_kd{kd:g}", 0.0, {"kd": kd}, size, spp))
-                for i, kd in enumerate((0.4, 0.55, 0.7, 0.85, 1.0))]
-    if key == "ka":
-        return [Sphere(f"ambient_ka{ka:g}", f"ka = {ka:.2f}", 0, i,
-                       _scene(f"ambient_ka{ka:g}", 1.0, {"ka": ka, "kd": 0.4}, size, spp))
-                for i, ka in enumerate((0.0, 0.15, 0.30, 0.45, 0.60))]
-    if key == "specular":
-        return [Sphere(f"specular_n{n:g}_ks{ks:g}", f"n = {n:g}, ks = {ks:g}", r, c,
-                       _scene(f"specular_n{n:g}_ks{ks:g}", 1.0,
-                              {"ka": 0.1, "kd": 0.45, "ks": ks, "n": n}, size, spp))
-                for r, ks in enumerate((0.1, 0.25, 0.5))
-                for c, n in enumerate((3.0, 5.0, 10.0, 27.0, 200.0))]
+    """The spheres of figure ``key`` ("kd", "ka", "specular", "shading", "baking" or "whitted")."""
+    if key in SWEEPS:
+        return _sweep_spheres(key, size, spp)
     if key == "shading":
         from phongref.report.shading_modes import GRID, MODES, sphere_scene
 

@@ -99,6 +99,11 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     overrides = dict(width=args.width, height=args.height, spp=args.spp)
+    if args.terms:
+        if args.interpolation is not None and args.renderer != "raster":
+            raise PhongrefError(f"--interpolation: applies to --renderer raster only, not {args.renderer}")
+        args.interpolation = args.interpolation or "perspective"
+        return _render_terms(args, overrides)
     if args.encoding is not None and not args.all and Path(args.output).suffix.lower() == ".exr":
         raise PhongrefError(f"--encoding: applies to PNG output only; {args.output} is an EXR "
                             "(linear float32, never encoded)")
@@ -106,8 +111,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.interpolation is not None and args.renderer != "raster":
         raise PhongrefError(f"--interpolation: applies to --renderer raster only, not {args.renderer}")
     args.interpolation = args.interpolation or "perspective"
-    if args.terms:
-        return _render_terms(args, overrides, encoding)
     if args.all:
         if args.scene:
             raise PhongrefError("give either a setup/scene or --all, not both")
@@ -146,52 +149,39 @@ def cmd_render(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _render_terms(args: argparse.Namespace, overrides: dict, encoding: str) -> int:
+def _render_terms(args: argparse.Namespace, overrides: dict) -> int:
     """``render SCENE --terms -o DIR/``: the render and each term of the model as its own image."""
-    import json
-
-    from phongref.image import atomic_path
-    from phongref.native.terms import sum_terms, term_label
+    from phongref import terms_output
 
     if args.all:
         raise PhongrefError("--terms: renders one setup or scene into -o DIR; not with --all")
     if not args.scene:
         raise PhongrefError("--terms: name a setup or a scene file (see 'phongref list')")
-    out = Path(args.output)
-    if out.suffix.lower() in (".png", ".exr"):
-        raise PhongrefError(f"{out}: with --terms, -o names a directory (one image per term goes there)")
+    out = terms_output.check_terms_folder(args.output)  # before rendering: fail fast
     name, scene = setups.resolve(args.scene)
     scene = _with_flags(scene, **overrides)
+    summary = {"scene": name, "renderer": args.renderer, "spp": scene.render.spp}
     if args.renderer == "mitsuba":
-        from phongref.mitsuba.render import render_mitsuba_terms
+        from phongref.mitsuba.render import render_mitsuba_terms, set_variant
 
-        image, terms = render_mitsuba_terms(scene)
+        summary["variant"] = set_variant()
+        image, terms = render_mitsuba_terms(scene, summary["variant"])
     else:
         from phongref.native import render, render_terms
 
         raster = args.interpolation if args.renderer == "raster" else None
+        if raster:
+            summary["interpolation"] = raster
         with progress_bar(f"rendering {name}", 2) as advance:
+            terms = render_terms(scene, raster=raster)  # first: it checks the memory of both
+            advance("terms")
             image = render(scene, raster=raster)
             advance("render")
-            terms = render_terms(scene, raster=raster)
-            advance("terms")
-    out.mkdir(parents=True, exist_ok=True)
-    peak = max(float(image.max()), 1e-30)
-    for term, img in {"render": image, **terms}.items():
-        write_exr(out / f"{term}.exr", img)
-        write_png(out / f"{term}.png", img, encoding)
-    sum_error = float(np.abs(sum_terms(terms) - image).max()) / peak
-    summary = {"scene": name, "renderer": args.renderer, "width": scene.render.width,
-               "height": scene.render.height, "spp": scene.render.spp, "sum_max_rel": sum_error,
-               "terms": [{"name": t, "label": term_label(t), "file": f"{t}.exr",
-                          "max": float(img.max()), "mean": float(img.mean())} for t, img in terms.items()]}
-    with atomic_path(out / "terms.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    width = max(map(len, terms))
-    for t, img in terms.items():
-        print(f"  {t:<{width}}  max {float(img.max()):.4g}  mean {float(img.mean()):.4g}")
-    print(f"wrote the render and {len(terms)} terms to {printable(out)}/ (.exr and .png, terms.json); "
-          f"they sum to the render within {sum_error:.1e} of its maximum")
+    sum_error = terms_output.write_terms_folder(out, image, terms, summary, args.encoding or "srgb")
+    print("\n".join(terms_output.describe(terms)))
+    print(f"wrote the render and {len(terms)} terms to {printable(str(out))}/ (.exr and .png, "
+          f"{terms_output.SUMMARY}); their linear values sum to the render within {sum_error:.1e} of its "
+          "maximum")
     return EXIT_OK
 
 

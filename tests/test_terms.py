@@ -166,6 +166,38 @@ def test_the_render_terms_command(tmp_path, capsys):
     assert main(["render", "shadows", "--terms", "-o", str(tmp_path / "x.png")]) == 2
     assert "names a directory" in capsys.readouterr().err
     assert main(["render", "--all", "--terms", "-o", str(tmp_path / "all")]) == 2
+    # A second scene into the same folder replaces it whole: no stale term of the first stays.
+    assert main(["render", "phong", "--terms", "-o", str(out), "--width", "16", "--height", "12"]) == 0
+    assert not (out / "diffuse_1.exr").exists()
+    assert json.loads((out / "terms.json").read_text())["scene"] == "phong"
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary left
+    # A folder phongref did not write is refused before anything renders.
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    capsys.readouterr()
+    assert main(["render", "phong", "--terms", "-o", str(foreign)]) == 2
+    assert "did not write" in capsys.readouterr().err and (foreign / "notes.txt").read_text() == "keep me"
+
+
+def test_an_interrupted_terms_write_keeps_the_previous_folder(tmp_path, monkeypatch):
+    from phongref import terms_output
+
+    out = tmp_path / "t"
+    assert main(["render", "shadows", "--terms", "-o", str(out), "--width", "16", "--height", "12"]) == 0
+    before = sorted(p.name for p in out.iterdir())
+    calls = []
+
+    def interrupted(path, image, encoding="srgb"):
+        calls.append(path)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(terms_output, "write_png", interrupted)
+    assert main(["render", "phong", "--terms", "-o", str(out), "--width", "16", "--height", "12"]) == 130
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert json.loads((out / "terms.json").read_text())["scene"] == "shadows"
+    assert [p.name for p in tmp_path.iterdir()] == ["t"]
 
 
 @pytest.mark.parametrize("name", ["whitted_1980", "mesh_sphere_8x6_gouraud", "depth_cue"])
@@ -187,7 +219,7 @@ def test_each_report_row_has_its_strip_of_terms(tmp_path):
     assert passed
     for label in ("ambient", "diffuse, light 0", "specular, light 2"):
         assert f"{label}<br>" in html
-    assert "Zero in both: emission, background" in html  # multiple_lights has no emitter, no sky
-    assert html.count('class="term worst"') == 2  # one outlined term per row
+    assert "emission; background." in html  # zero in both: multiple_lights has no emitter, no sky
+    assert 'class="term worst"' not in html  # every term within rounding: none outlined
     pngs = list((tmp_path / "rep").rglob("*-term-*-mitsuba.png"))
     assert len(pngs) == len(list((tmp_path / "rep").rglob("*-term-*-native.png"))) >= 8

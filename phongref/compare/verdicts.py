@@ -82,6 +82,9 @@ class EdgeFlips:
         The largest ``|native - reference| / sensitivity`` of those samples:
         how many times the difference exceeds what a few ulps of
         perturbation moved the sample.
+    unsure
+        ``(H, W)`` bool: pixels holding a flip, an edge sample or an
+        ill-conditioned sample, where the pixel thresholds do not apply.
     """
 
     samples: int
@@ -94,6 +97,7 @@ class EdgeFlips:
     raw_max_rel: float = math.nan
     ill_conditioned: int = 0
     ill_max_ratio: float = 0.0
+    unsure: np.ndarray | None = None
 
     def values(self) -> dict[str, float]:
         """The measured values the label checks read."""
@@ -237,7 +241,8 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
     flips = EdgeFlips(samples=int(flipped.size), count=int(flipped.sum()),
                       off_edge=int((flipped & ~edge).sum()), edge_samples=int(on_edge.sum()),
                       edge_max_rel=edge_max_rel, where=where, mask=mask,
-                      ill_conditioned=int(ill.sum()), ill_max_ratio=ratio)
+                      ill_conditioned=int(ill.sum()), ill_max_ratio=ratio,
+                      unsure=(flipped | on_edge | ill).reshape(h, k, w, k).any(axis=(1, 3)))
     return flips, corrected
 
 

@@ -66,6 +66,20 @@ def _python_sigint() -> Iterator[None]:
             signal.signal(signal.SIGINT, saved)
 
 
+def _render(ms, **kwargs) -> np.ndarray:
+    """``mi.render(ms, **kwargs)`` as float32, raising ``KeyboardInterrupt`` if Ctrl-C cut it short.
+
+    The scalar variants' render loop catches Ctrl-C itself, stops, and returns
+    the partial (mostly black) image as if it were complete; only the
+    integrator's ``should_stop()`` tells. (The llvm variants raise.)
+    """
+    with _python_sigint():
+        image = np.array(_import_mitsuba().render(ms, **kwargs), dtype=np.float32)
+    if ms.integrator().should_stop():
+        raise KeyboardInterrupt
+    return image
+
+
 def set_variant(variant: str | None = None) -> str:
     """Activate ``variant`` (default: :func:`choose_variant`) with phongref's plugins."""
     from phongref.mitsuba.plugins import register
@@ -102,9 +116,7 @@ def render_mitsuba(scene: Scene, variant: str | None = None, seed: int = 0) -> n
     require_memory(mitsuba_render_bytes(r.width, r.height, r.spp),
                    f"a Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
     ms = load_mitsuba_scene(scene, variant)
-    with _python_sigint():
-        image = _import_mitsuba().render(ms, seed=seed, spp=scene.render.spp)
-    return np.array(image, dtype=np.float32)
+    return _render(ms, seed=seed, spp=scene.render.spp)
 
 
 def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int = 0) -> SampleImage:
@@ -133,8 +145,7 @@ def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int =
     # optimize=False: Mitsuba would merge rectangles sharing a BSDF into one shape,
     # and the labels need each object apart.
     ms = mi.load_dict(to_mitsuba_dict(tree), optimize=False)
-    with _python_sigint():
-        out = np.array(mi.render(ms, seed=seed, spp=1), dtype=np.float32)
+    out = _render(ms, seed=seed, spp=1)
     labels = np.rint(out[..., 3:]).astype(np.int32)
     return SampleImage(np.ascontiguousarray(out[..., :3]), labels, k)
 
@@ -161,7 +172,6 @@ def render_mitsuba_terms(scene: Scene, variant: str | None = None, seed: int = 0
     tree = translate(scene)
     tree["integrator"]["terms"] = ",".join(names)
     ms = mi.load_dict(to_mitsuba_dict(tree))
-    with _python_sigint():
-        out = np.array(mi.render(ms, seed=seed, spp=r.spp), dtype=np.float32)
+    out = _render(ms, seed=seed, spp=r.spp)
     terms = {name: np.ascontiguousarray(out[..., 3 + 3 * i:6 + 3 * i]) for i, name in enumerate(names)}
     return np.ascontiguousarray(out[..., :3]), terms

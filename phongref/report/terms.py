@@ -17,16 +17,25 @@ from phongref.scene import Scene
 __all__ = ["term_strip"]
 
 
-def term_strip(directory: Path, slug: str, prefix: str, scene: Scene, variant: str | None = None) -> dict:
+#: A term is outlined as the one that differs most only where it differs by more than this share of
+#: the render's maximum (the pixel threshold max_rel): below it every term is rounding.
+OUTLINE_ABOVE = 1e-5
+
+
+def term_strip(directory: Path, slug: str, prefix: str, scene: Scene, variant: str | None = None,
+               unsure: np.ndarray | None = None) -> dict:
     """Render ``scene``'s terms in both renderers, write their PNGs, and describe the strip.
 
     Files go to ``directory/{slug}-term-{name}-{native,mitsuba}.png``, linked
     from the page as ``prefix`` + the file name. Terms that are zero in both
     renderers are listed by name, not drawn. Returns ``terms`` (name,
     caption, the two images, ``diff``: max |native − Mitsuba| over the
-    render's maximum), ``zero``, ``worst`` (the term that differs most) and
-    the sums' largest departures from each render, ``sum_native`` and
-    ``sum_mitsuba``.
+    render's maximum, away from the pixels ``unsure`` — those of the row's
+    label-aware comparison that hold an edge flip, an edge sample or an
+    ill-conditioned sample, judged there by checks of their own), ``zero``,
+    ``worst`` (the term that differs most, where one differs by more than
+    :data:`OUTLINE_ABOVE`) and the sums' largest departures from each
+    render, ``sum_native`` and ``sum_mitsuba``.
     """
     from phongref.mitsuba.render import render_mitsuba_terms
     from phongref.native import render, render_terms
@@ -45,9 +54,13 @@ def term_strip(directory: Path, slug: str, prefix: str, scene: Scene, variant: s
             file = f"{slug}-term-{name}-{which}.png"
             write_png(directory / file, img)
             files[which] = prefix + file
+        diff = np.abs(a.astype(np.float64) - b).max(axis=-1)
+        if unsure is not None:
+            diff = diff[~unsure]
         drawn.append({"name": name, "label": term_label(name), **files,
-                      "diff": float(np.abs(a.astype(np.float64) - b).max()) / peak})
-    worst = max(drawn, key=lambda t: t["diff"])["name"] if drawn else None
+                      "diff": float(diff.max()) / peak if diff.size else 0.0})
+    worst = max(drawn, key=lambda t: t["diff"]) if drawn else None
+    worst = worst["name"] if worst is not None and worst["diff"] > OUTLINE_ABOVE else None
     own = render(scene)
     return {"terms": drawn, "zero": zero, "worst": worst,
             "sum_native": float(np.abs(sum_terms(native) - own).max()) / max(float(own.max()), 1e-30),

@@ -185,9 +185,11 @@ PROCEDURAL_TEXELS_PER_CYCLE = 32
 
 #: Per unit of the specular exponent n, how much of max_rel (R·V)^n may turn float32 rounding into:
 #: measured 3.4e-4 of the maximum at n = 1425 (tinyraytracer's mirror, ks = 16) at 128x96 and 6.3e-4
-#: at 64x48. Applied above EXPONENT_RULE_FROM only.
+#: at 64x48; on phong with a dim diffuse term (kd = 0.02, ks = 1: the highlight is the maximum), a
+#: sweep measured about 2.2e-7·n (4.7e-6 at n = 20, 1.06e-5 at 50, 9.0e-5 at 1000). Applied wherever
+#: it exceeds the default max_rel (n > 16.7); EXPONENT_RULE_FROM can start it later.
 EXPONENT_MAX_REL = 6e-7
-EXPONENT_RULE_FROM = 500.0
+EXPONENT_RULE_FROM = 0.0
 
 
 def specular_exponent(scene) -> float:
@@ -305,8 +307,7 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
             if metric not in overrides or value > overrides[metric][0]:  # the loosest applies
                 overrides[metric] = (value, reason)
     exponent = specular_exponent(scene) if scene is not None else 0.0
-    # Only very sharp highlights: up to n = 500 the float64 lobe cosine keeps the default (measured
-    # 5e-6 at n = 108), and a looser bound there would hide model errors.
+    # Below n ≈ 17 the rule gives less than the default, which then holds.
     allowed_n = EXPONENT_MAX_REL * exponent if exponent > EXPONENT_RULE_FROM else 0.0
     if allowed_n > overrides.get("max_rel", (DEFAULTS["max_rel"].value, ""))[0]:
         why = (f"a specular exponent n = {exponent:g}: (R·V)^n multiplies the float32 rounding of R·V by "

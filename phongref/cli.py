@@ -262,7 +262,7 @@ def _povray_plan(items: list[str], plan: list, named: bool) -> tuple[list[str], 
     try:
         require_povray()
     except PhongrefError as exc:
-        raise PhongrefError(f"{exc}: the comparison against POV-Ray is skipped") from None
+        raise PhongrefError(f"{exc}: cannot compare against POV-Ray here (nothing was compared)") from None
     kept_items, kept, skipped = [], [], []
     for item, entry in zip(items, plan, strict=True):
         found = refusals(entry[1])
@@ -449,6 +449,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     """``phongref export SCENE --povray -o scene.pov``: the scene for POV-Ray, exactly or refused."""
     from phongref.povray import write_pov
 
+    if Path(args.output).is_dir():
+        raise PhongrefError(f"-o {printable(args.output)}: is a directory; name the .pov file to write")
     if Path(args.output).suffix.lower() != ".pov":
         raise PhongrefError(f"-o {printable(args.output)}: a POV-Ray scene is written as .pov")
     name, scene = setups.resolve(args.scene)

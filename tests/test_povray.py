@@ -286,7 +286,7 @@ def test_compare_without_povray_is_skipped_with_exit_2(monkeypatch, tmp_path, ca
     monkeypatch.setenv("PHONGREF_POVRAY", str(tmp_path / "no-such-povray"))
     assert cli.main(["compare", "--against", "povray", "phong"]) == 2
     err = capsys.readouterr().err
-    assert "the comparison against POV-Ray is skipped" in err and len(err.strip().splitlines()) == 1
+    assert "cannot compare against POV-Ray here" in err and len(err.strip().splitlines()) == 1
 
 
 def test_report_column_says_povray_is_missing(monkeypatch, tmp_path):

@@ -74,7 +74,15 @@ def _render(ms, **kwargs) -> np.ndarray:
     integrator's ``should_stop()`` tells. (The llvm variants raise.)
     """
     with _python_sigint():
-        image = np.array(_import_mitsuba().render(ms, **kwargs), dtype=np.float32)
+        try:
+            image = np.array(_import_mitsuba().render(ms, **kwargs), dtype=np.float32)
+        except RuntimeError as exc:
+            # e.g. "[Sampler] sample_count should be a multiple of samples_per_wavefront!" when
+            # W·H·spp outgrows one wavefront: one line, not drjit's chained traceback.
+            cause = exc.__cause__ or exc.__context__ or exc
+            first = next((line for line in str(cause).splitlines() if line.strip()), str(exc))
+            raise RenderError(f"Mitsuba could not render this scene: {first.strip()} "
+                              "(try a smaller --width/--height or --spp)") from None
     if ms.integrator().should_stop():
         raise KeyboardInterrupt
     return image

@@ -410,22 +410,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     import shlex
 
     from phongref.sweep import plan_sweep, run_sweep
-    from phongref.sweep.execute import SCHEDULER_ENV, scheduler_address
+    from phongref.sweep.execute import choose_scheduler
 
-    scheduler = scheduler_address(args.scheduler)
-    if args.workers is not None:
-        if args.workers < 0:
-            raise PhongrefError(f"--workers: must be 0 (this process) or more, got {args.workers}")
-        if scheduler:
-            via = "--scheduler" if args.scheduler else f"${SCHEDULER_ENV}"
-            raise PhongrefError(f"--workers: sizes the local cluster; the cluster at {scheduler} ({via}) "
-                                "has its own workers")
+    # --scheduler, else --workers (0: no cluster), else $DASK_SCHEDULER_ADDRESS, else a local cluster.
+    scheduler, via = choose_scheduler(args.scheduler, args.workers)
     # Everything is checked (every cell's scene parsed) before a cluster starts.
     plan = plan_sweep(args.scene, args.param, args.output, args.renderer, args.metric, args.encoding)
     command = shlex.join(["phongref", "sweep", args.scene, *(f"--param={p}" for p in args.param),
                           "--renderer", args.renderer, "-o", args.output])
     executor = "local" if args.workers == 0 else "dask"
-    result = run_sweep(plan, executor, scheduler=scheduler, workers=args.workers or None, command=command)
+    result = run_sweep(plan, executor, scheduler=scheduler, workers=args.workers or None, command=command,
+                       via=via or None)
     if result.skipped < len(plan.tasks):
         rate = (len(plan.tasks) - result.skipped) / result.seconds
         failed = f", {len(result.failed)} failed" if result.failed else ""
@@ -719,7 +714,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "$DASK_SCHEDULER_ADDRESS, else a local cluster); its workers must share DIR's "
                         "file system")
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: the cores); "
-                                               "0: no cluster, the cells one after another in this process")
+                                               "0: no cluster, the cells one after another in this process; "
+                                               "N or 0 wins over $DASK_SCHEDULER_ADDRESS")
     p.add_argument("--metric", help="what the heat map shows (default: mean_luminance, or max_rel with "
                                     "--renderer both)")
     p.add_argument("--encoding", choices=ENCODINGS, default="srgb", help="the cells' PNGs (default: srgb)")

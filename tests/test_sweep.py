@@ -14,12 +14,14 @@ import socket
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from phongref.cli import main
+from phongref.errors import PhongrefError, SceneWarning
 from phongref.image import read_exr
 from phongref.scene import parse_scene, tomllib
 from phongref.sweep import ParamError, parse_param, plan_sweep, run_sweep
@@ -142,6 +144,8 @@ def test_keys_with_indices_and_quotes():
     ("materials.m.kd=1,,2", "an empty value"),
     ("materials.m.kd=nan", "not a finite number"),
     ("materials.m.kd=0.5,0.5", "appears twice"),
+    ("materials.m.kd=1_0", "value '1_0' is not a number"),  # float() reads it as 10
+    ("materials.m.kd=0:1_0:3", "stop '1_0' is not a number"),
 ])
 def test_malformed_params_name_the_param(spec, words):
     with pytest.raises(ParamError) as info:
@@ -158,7 +162,12 @@ def test_malformed_params_name_the_param(spec, words):
     ("render.width=32:100:4", "render.width holds an integer; the value 54.6666666667 is not a whole number"),
     ("materials.m.kd=-0.5,0.5", "the value -0.5 is rejected: materials.m.kd: must be >= 0, got -0.5"),
     ("render.spp=1,2", "the value 2 is rejected: render.spp: must be a perfect square"),
-    ("materials.m.Od[1]=0,1", "materials.m.Od is not in the scene"),
+    ("materials.m.ks[0]=0,1", "materials.m.ks is not in the scene (materials.m holds kd); it is a number "
+                              "(default 0), not an array: sweep materials.m.ks=..."),
+    ("lights[0].attenuation[1]=0,1", "lights[0].attenuation is not in the scene (lights[0] holds direction, "
+                                     "intensity, type)"),  # a directional light has none
+    ("lights.0.intensity=1", "lights is an array: index it with [i], not .0 (write lights[0].intensity)"),
+    ("lights.intensity[1]=1", "index it with [i] before .intensity (e.g. lights[0].intensity[1])"),
 ])
 def test_params_are_checked_against_every_cell_before_any_work(scene_file, tmp_path, spec, words):
     out = tmp_path / "never"
@@ -186,6 +195,28 @@ def test_colours_by_component_or_whole(scene_file):
     assert [c.index for c in cells] == [(0, 0), (1, 0), (0, 1), (1, 1)]
     # The base data is left as it was.
     assert data["lights"][0]["intensity"] == [1.0, 1.0, 1.0] and "Od" not in data["materials"]["m"]
+
+
+def test_components_of_a_colour_left_at_its_default(scene_file, tmp_path):
+    """Od[0] with no Od, and a point light's attenuation[1] with no attenuation, start from the parser's
+    defaults: (1, 1, 1) and "none", which is (1, 0, 0)."""
+    params, cells = build_grid(tomllib.loads(scene_file.read_text()),
+                               [parse_param("materials.m.Od[0]=0.1,0.5"), parse_param("materials.m.Os[2]=0,1")])
+    scenes = [parse_scene(c.data, str(scene_file)) for c in cells]
+    assert [s.materials["m"].Od for s in scenes[:2]] == [(0.1, 1.0, 1.0), (0.5, 1.0, 1.0)]
+    assert [s.materials["m"].Os for s in scenes[::2]] == [(1.0, 1.0, 0.0), (1.0, 1.0, 1.0)]
+    point = tomllib.loads(scene_file.read_text().replace('type = "directional"\ndirection = [0.0, 0.0, -1.0]',
+                                                          'type = "point"\nposition = [0.0, 0.0, 5.0]'))
+    for spec, expected in [("lights[0].attenuation[1]=0.1,0.5", [(1.0, 0.1, 0.0), (1.0, 0.5, 0.0)]),
+                           ("lights[0].attenuation=0.5,1", [(0.5,) * 3, (1.0,) * 3])]:
+        _, cells = build_grid(point, [parse_param(spec)])
+        assert [parse_scene(c.data).lights[0].attenuation.c for c in cells] == expected, spec
+    assert "attenuation" not in point["lights"][0]
+    # The same through phongref sweep, checked and hashed like any key.
+    plan = plan_sweep(str(scene_file), ["materials.m.Od[0]=0.1,0.5", KD], tmp_path / "o")
+    assert len({t.key for t in plan.tasks}) == 4
+    with pytest.raises(ParamError, match=r"materials.m.Od has 3 components \(indices 0..2\), no \[3\]"):
+        plan_sweep(str(scene_file), ["materials.m.Od[3]=0,1"], tmp_path / "o")
 
 
 def test_cli_usage_errors_exit_2_with_one_line(scene_file, tmp_path, capsys):
@@ -374,39 +405,30 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait(timeout=5)
 
 
-def test_a_sweep_on_a_cluster_started_outside_phongref(scene_file, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """A scheduler and two single-thread worker processes started outside phongref, in a folder of their
+    own (not this one): ``(address, worker pids)``, shared by this module's tests."""
     from distributed import Client
 
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     dask = [sys.executable, "-m", "dask"]
     procs, worker_pids = [], set()
-    logs = tmp_path / "logs"
-    logs.mkdir()
+    elsewhere = tmp_path_factory.mktemp("workers-cwd")
     try:
         procs.append(subprocess.Popen([*dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL,
-                                      stderr=(logs / "scheduler").open("w")))
+                                       "--no-dashboard"], cwd=elsewhere, stdout=subprocess.DEVNULL,
+                                      stderr=(elsewhere / "scheduler.log").open("w")))
         procs.append(subprocess.Popen([*dask, "worker", address, "--nworkers", "2", "--nthreads", "1",
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL,
-                                      stderr=(logs / "worker").open("w")))
+                                       "--no-dashboard"], cwd=elsewhere, stdout=subprocess.DEVNULL,
+                                      stderr=(elsewhere / "worker.log").open("w")))
         deadline = time.monotonic() + 60
         with Client(address, timeout=30) as client:
             client.wait_for_workers(2, timeout=max(1.0, deadline - time.monotonic()))
             worker_pids = set(client.run(os.getpid).values())
-        out = tmp_path / "o"
-        rc = main(["sweep", str(scene_file), "--param", KD, "--param", IP, "-o", str(out),
-                   "--scheduler", address])
-        captured = capsys.readouterr()
-        assert rc == 0, captured.err
-        assert f"4 rendered by the cluster at {address} (2 workers)" in captured.out
-        summary = json.loads((out / "sweep.json").read_text())
-        records = [json.loads((out / "cells" / c["key"] / "cell.json").read_text()) for c in summary["cells"]]
-        assert {r["pid"] for r in records} <= worker_pids
-        for r in records:
-            (_, kd), (_, ip) = r["params"]
-            expected, clear = closed_form(kd, ip)
-            np.testing.assert_allclose(cell_image(out, r)[clear, 1], expected[clear], atol=2e-6)
+            assert set(client.run(os.getcwd).values()) == {str(elsewhere)}
+        yield address, worker_pids
     finally:
         for proc in reversed(procs):  # the workers first, then the scheduler
             _stop(proc)
@@ -415,3 +437,245 @@ def test_a_sweep_on_a_cluster_started_outside_phongref(scene_file, tmp_path, cap
                 os.kill(pid, 9)
             except ProcessLookupError:
                 pass
+
+
+def test_a_sweep_on_a_cluster_started_outside_phongref(cluster, scene_file, tmp_path, capsys):
+    address, worker_pids = cluster
+    out = tmp_path / "o"
+    rc = main(["sweep", str(scene_file), "--param", KD, "--param", IP, "-o", str(out), "--scheduler", address])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    assert f"4 rendered by the cluster at {address} (2 workers)" in captured.out
+    summary = json.loads((out / "sweep.json").read_text())
+    records = [json.loads((out / "cells" / c["key"] / "cell.json").read_text()) for c in summary["cells"]]
+    assert {r["pid"] for r in records} <= worker_pids
+    for r in records:
+        (_, kd), (_, ip) = r["params"]
+        expected, clear = closed_form(kd, ip)
+        np.testing.assert_allclose(cell_image(out, r)[clear, 1], expected[clear], atol=2e-6)
+
+
+def test_two_sweeps_on_one_cluster_that_share_cells_each_render_their_own(cluster, scene_file, tmp_path,
+                                                                          capsys):
+    """Sweep A's cells are still held on the cluster (its client is mid-run) when sweep B, into another
+    folder, sends the same cells: B must render them into its folder, not be handed A's."""
+    from distributed import Client
+
+    from phongref.sweep.execute import _dask_runner
+
+    address, _ = cluster
+    a = plan_sweep(str(scene_file), [KD], tmp_path / "a")
+    with Client(address, timeout=30) as client:
+        running = _dask_runner(client)(a.tasks)
+        try:
+            task, record = next(running)
+            assert record["status"] == "ok"
+            rc = main(["sweep", str(scene_file), "--param", KD, "-o", str(tmp_path / "b"), "--scheduler", address])
+            captured = capsys.readouterr()
+            assert rc == 0, captured.err
+            assert "2 cells: 2 rendered by the cluster" in captured.out
+        finally:
+            running.close()
+    b = plan_sweep(str(scene_file), [KD], tmp_path / "b")
+    assert [t.key for t in b.tasks] == [t.key for t in a.tasks]  # the same cells: resumable by content
+    for t in b.tasks:
+        assert (tmp_path / "b" / "cells" / t.key / "native.exr").is_file()
+
+
+TEXMESH = """\
+[render]
+width = 16
+height = 12
+
+[camera]
+origin = [0.0, 0.0, 5.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+
+[[lights]]
+type = "point"
+position = [0.0, 0.0, 5.0]
+intensity = 1.0
+
+[materials.wood]
+kd = 0.5
+Od = { bitmap = "tex/wood.exr" }
+
+[[objects]]
+type = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.0
+material = "wood"
+
+[[objects]]
+type = "mesh"
+file = "tri.obj"
+material = "wood"
+"""
+TRIANGLE = "v -1 -1 -2\nv 1 -1 -2\nv 0 1 -2\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"
+
+
+def texmesh(folder: Path, seed: int = 0) -> Path:
+    """A scene whose texture and mesh are named relative to it."""
+    from phongref.image import write_exr
+
+    (folder / "tex").mkdir(parents=True, exist_ok=True)
+    write_exr(folder / "tex" / "wood.exr", np.random.default_rng(seed).random((4, 4, 3)).astype(np.float32))
+    (folder / "tri.obj").write_text(TRIANGLE)
+    (folder / "texmesh.toml").write_text(TEXMESH)
+    return folder / "texmesh.toml"
+
+
+def test_relative_scene_files_on_workers_started_in_another_folder(cluster, tmp_path, monkeypatch, capsys):
+    """cd sc && phongref sweep texmesh.toml …: the workers (their cwd elsewhere) read sc's texture and mesh."""
+    address, _ = cluster
+    texmesh(tmp_path / "sc")
+    monkeypatch.chdir(tmp_path / "sc")
+    rc = main(["sweep", "texmesh.toml", "--param", "materials.wood.kd=0.3,0.9", "-o", "out", "--scheduler",
+               address])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    assert "2 cells: 2 rendered by the cluster" in captured.out
+    plan = plan_sweep("texmesh.toml", ["materials.wood.kd=0.3,0.9"], "out")
+    here = parse_scene(tomllib.loads((tmp_path / "sc" / "texmesh.toml").read_text()),
+                       str(tmp_path / "sc" / "texmesh.toml"))
+    for task in plan.tasks:
+        assert task.data["materials"]["wood"]["Od"]["bitmap"] == str(tmp_path / "sc" / "tex" / "wood.exr")
+        assert task.data["objects"][1]["file"] == str(tmp_path / "sc" / "tri.obj")
+        assert Path(task.source).is_absolute()
+        assert read_exr(Path("out") / "cells" / task.key / "native.exr").max() > 0
+    assert np.array_equal(parse_scene(plan.tasks[0].data, "elsewhere.toml").materials["wood"].Od.data,
+                          here.materials["wood"].Od.data)
+
+
+def test_workers_that_do_not_see_a_scene_file_are_refused_before_any_cell():
+    from phongref.sweep.execute import worker_check
+
+    answer = worker_check("/", "no-probe", ("/nonexistent/wood.exr", __file__))
+    assert answer["missing"] == ["/nonexistent/wood.exr"] and not answer["sees_output"]
+
+
+# --------------------------------------------------------------------------
+# Resuming, races, choosing the cluster, and the page's details
+
+
+def test_an_edited_texture_or_mesh_renders_its_cells_again(tmp_path):
+    scene = texmesh(tmp_path / "sc")
+    spec = ["materials.wood.kd=0.3,0.9"]
+    first = run_sweep(plan_sweep(str(scene), spec, tmp_path / "o"), executor="local")
+    assert first.rendered == 2 and not first.failed
+    assert run_sweep(plan_sweep(str(scene), spec, tmp_path / "o"), executor="local").skipped == 2
+    texmesh(tmp_path / "sc", seed=1)  # the same names, another texture
+    second = run_sweep(plan_sweep(str(scene), spec, tmp_path / "o"), executor="local")
+    assert (second.rendered, second.skipped) == (2, 0)
+    for old, new in zip(first.records, second.records, strict=True):
+        assert old["key"] != new["key"]
+        assert not np.array_equal(read_exr(tmp_path / "o" / "cells" / old["key"] / "native.exr"),
+                                  read_exr(tmp_path / "o" / "cells" / new["key"] / "native.exr"))
+    keys = [t.key for t in plan_sweep(str(scene), spec, tmp_path / "o").tasks]
+    (tmp_path / "sc" / "tri.obj").write_text(TRIANGLE.replace("v 0 1 -2", "v 0 0.5 -2"))
+    assert not set(keys) & {t.key for t in plan_sweep(str(scene), spec, tmp_path / "o").tasks}
+
+
+def test_the_loser_of_two_runs_putting_one_cell_in_place_leaves_no_temporary_folder(scene_file, tmp_path,
+                                                                                    monkeypatch):
+    import shutil
+
+    import phongref.image as image
+    from phongref.sweep.cell import render_cell
+
+    plan = plan_sweep(str(scene_file), [KD], tmp_path / "o")
+    task = plan.tasks[0]
+    cells = tmp_path / "o" / "cells"
+    theirs = render_cell(task)  # the other run's cell, kept aside until our render is under way
+    shutil.move(cells / task.key, tmp_path / "theirs")
+    real = image.write_png
+
+    def other_run_finishes_first(path, img, encoding="srgb"):
+        if not (cells / task.key).exists():
+            shutil.copytree(tmp_path / "theirs", cells / task.key)
+        real(path, img, encoding)
+
+    monkeypatch.setattr(image, "write_png", other_run_finishes_first)
+    record = render_cell(task)
+    assert sorted(p.name for p in cells.iterdir()) == [task.key]  # no .tmp- folder of ours
+    assert record["status"] == "ok" and record["finished"] == theirs["finished"]  # theirs stands
+
+
+def test_workers_0_wins_over_the_environment_and_its_errors_name_it(scene_file, tmp_path, monkeypatch,
+                                                                    capsys):
+    import distributed  # noqa: F401 - imported before the variable is set: dask's config reads it once
+
+    from phongref.sweep.execute import SCHEDULER_ENV
+
+    monkeypatch.setenv(SCHEDULER_ENV, "tcp://127.0.0.1:9")  # nothing there
+    rc = main(["sweep", str(scene_file), "--param", KD, "-o", str(tmp_path / "local"), "--workers", "0"])
+    assert rc == 0 and "2 rendered by this process" in capsys.readouterr().out
+    monkeypatch.setenv(SCHEDULER_ENV, "no-port-here")
+    for argv, words in [
+        ([], f"${SCHEDULER_ENV}=no-port-here: cannot connect to a Dask scheduler there"),
+        (["--scheduler", "tcp://"], "--scheduler tcp://: cannot connect"),
+        (["--scheduler", ""], "--scheduler: an empty address"),
+        (["--scheduler", " "], "--scheduler: an empty address"),
+    ]:
+        out = tmp_path / "deep" / "o"
+        rc = main(["sweep", str(scene_file), "--param", KD, "-o", str(out), *argv])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and len(err.splitlines()) == 1 and words in err, err
+        assert not (tmp_path / "deep").exists()  # no empty DIR/cells (nor DIR) left behind
+
+
+def test_the_row_axis_arrow_points_the_way_its_values_grow(swept):
+    plan, _ = swept
+    page = (plan.out / "index.html").read_text()
+    assert "materials.m.kd →" in page  # columns: left to right
+    assert "lights[0].intensity →" not in page  # rotated, it pointed up
+    assert '<span class="key">lights[0].intensity</span><span class="arrow">↓</span>' in page
+
+
+def test_a_dashboard_port_in_use_gives_no_warning_of_several_lines(scene_file, tmp_path, capsys):
+    """Dask's "Port 8787 is already in use.\\nPerhaps …" was printed with its newlines escaped."""
+    busy = socket.socket()
+    try:
+        try:
+            busy.bind(("", 8787))
+            busy.listen()
+        except OSError:
+            pass  # in use already: as good
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rc = main(["sweep", str(scene_file), "--param", "materials.m.kd=0.5", "-o", str(tmp_path / "o"),
+                       "--workers", "1"])
+    finally:
+        busy.close()
+    assert rc == 0, capsys.readouterr().err
+    said = [str(w.message) for w in caught]
+    assert not [m for m in said if "\n" in m or "8787" in m], said
+
+
+def test_a_folder_whose_sweep_json_is_junk_is_refused_as_such(scene_file, tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "index.html").write_text("<p>mine</p>")
+    with pytest.raises(PhongrefError, match=r"\(no sweep.json\)"):
+        plan_sweep(str(scene_file), [KD], out)
+    (out / "sweep.json").write_text("{junk")
+    with pytest.raises(PhongrefError, match=r"\(its sweep.json is unreadable: Expecting"):
+        plan_sweep(str(scene_file), [KD], out)
+    (out / "sweep.json").write_text('{"phongref": "report"}')
+    with pytest.raises(PhongrefError, match=r"\(its sweep.json is not a sweep's\)"):
+        plan_sweep(str(scene_file), [KD], out)
+
+
+def test_a_key_the_scene_ignores_is_warned_about_once(scene_file, tmp_path):
+    with pytest.warns(SceneWarning) as caught:
+        plan_sweep(str(scene_file), ["materials.m.ior=1.2,1.5", "camera.fov=20,30"], tmp_path / "o")
+    (w,) = [w for w in caught if issubclass(w.category, SceneWarning)]
+    assert str(w.message) == (
+        "materials.m.ior changes nothing that is rendered (the local integrator traces no reflected or "
+        "refracted rays; set render.integrator = \"whitted\" to see them): the cells along it are the same scene")
+    with pytest.warns(SceneWarning, match="every cell of this sweep is the same scene: materials.m.ior"):
+        plan_sweep(str(scene_file), ["materials.m.ior=1.2,1.5"], tmp_path / "o")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plan_sweep(str(scene_file), [KD, IP], tmp_path / "o")  # every cell its own scene: no warning

@@ -49,8 +49,9 @@ class CellTask:
     """Everything a worker needs to render one cell, and nothing it would have to look up.
 
     ``out`` is the sweep folder (absolute); ``source`` the scene file the data
-    came from (file names in the scene are relative to it); ``name`` the name
-    whose thresholds judge a comparison (the base setup's).
+    came from (absolute, as are the file names in the data: a worker's own
+    folder does not matter); ``name`` the name whose thresholds judge a
+    comparison (the base setup's).
     """
 
     key: str
@@ -151,7 +152,8 @@ def render_cell(task: CellTask) -> dict[str, Any]:
     """Render one cell into ``task.out``; its record (``status`` ``"ok"`` or ``"error"``).
 
     A cell already in place (another run finished it meanwhile) is not
-    rendered again.
+    rendered again; one that another run puts in place while this one renders
+    it stands, and this run's temporary folder is removed.
     """
     from phongref.image import current_umask, write_exr, write_png
     from phongref.scene import parse_scene
@@ -179,7 +181,9 @@ def render_cell(task: CellTask) -> dict[str, Any]:
             record["exr"][role] = f"{role}.exr"
         record.update(info, status="ok", finished=datetime.now(timezone.utc).isoformat())
         (tmp / CELL_FILE).write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
-        _move_into_place(tmp, final)
+        winner = _move_into_place(tmp, final)
+        if winner is not None:  # another run put the same cell there first: ours goes (finally)
+            return winner
         tmp = None
         return record
     except Exception as exc:  # noqa: BLE001 - one cell's failure is reported, the others go on
@@ -198,12 +202,16 @@ def describe_error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where}"
 
 
-def _move_into_place(tmp: Path, final: Path) -> None:
+def _move_into_place(tmp: Path, final: Path) -> dict[str, Any] | None:
+    """Rename ``tmp`` to ``final``: None once it is there, or the record of the complete cell that
+    another run put there first (``tmp`` is then the caller's to remove)."""
     try:
         os.rename(tmp, final)
+        return None
     except OSError as exc:
-        if read_cell(final) is not None:
-            return  # another run rendered the same scene first: its files are as good as ours
+        done = read_cell(final)
+        if done is not None:
+            return done  # another run rendered the same scene first: its files are as good as ours
         raise PhongrefError(f"{final}: exists and is not a complete sweep cell ({exc.strerror}); "
                             "remove it to render this cell") from None
 

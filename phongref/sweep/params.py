@@ -6,6 +6,8 @@ dot is quoted (``materials."my.mat".kd``). ``[i]`` indexes an array: an array
 of tables (``lights[0]``) or one component of a colour or a point
 (``materials.m.Od[1]``). A key naming a whole array of numbers takes a scalar
 that sets every component (``materials.m.Od=0.5`` is the grey (0.5, 0.5, 0.5)).
+A colour or vector the scene leaves out is swept from the parser's default: with
+no ``Od``, ``materials.m.Od[0]=0.2`` is (0.2, 1, 1).
 
 Values are ``start:stop:count`` (inclusive, evenly spaced, as ``numpy.linspace``)
 or a comma list (``3,5,10,27,200``). Range values are rounded to 12 significant
@@ -17,7 +19,8 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -60,6 +63,10 @@ class Param:
     whole_array
         Set by :func:`resolve`: the key names an array of numbers, and each value
         sets every component.
+    default
+        Set by :func:`resolve` for a component of an array the scene leaves at its
+        default (``materials.m.Od[0]`` with no ``Od``): the parser's default
+        value, which :func:`apply` writes into the scene before the component.
     """
 
     key: str
@@ -67,6 +74,7 @@ class Param:
     values: tuple[Number, ...]
     spec: str
     whole_array: int = 0  # the array's length, 0 for a scalar key
+    default: tuple[Number, ...] | None = None
 
     @classmethod
     def of(cls, key: str, values: list[Number] | tuple[Number, ...]) -> Param:
@@ -137,6 +145,8 @@ def _number(text: str, spec: str, what: str) -> Number:
     t = text.strip()
     if not t:
         raise ParamError(spec, f"an empty {what} (values are START:STOP:COUNT or a comma list)")
+    if "_" in t or not t.isascii():  # Python reads 1_0 as 10 and "١" as 1: a typo, not a number
+        raise ParamError(spec, f"{what} {t!r} is not a number")
     try:
         value: Number = int(t) if re.fullmatch(r"[+-]?\d+", t) else float(t)
     except ValueError:
@@ -208,12 +218,19 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def resolve(param: Param, data: dict) -> Param:
+#: ``default_of(path)``: the value the scene parser gives a key the scene leaves out (a number, or
+#: a tuple of numbers for a colour or a point), None where it is not known.
+DefaultOf = Callable[[tuple[Step, ...]], Any]
+
+
+def resolve(param: Param, data: dict, default_of: DefaultOf | None = None) -> Param:
     """Check ``param`` against a scene's data; return it with integer or whole-array values settled.
 
     The last table key may be absent (a field left at its default, such as a
-    material's ``ks``): the scene parser then judges the value. Every other
-    step must exist.
+    material's ``ks``): the scene parser then judges the value. So may an array
+    whose component is swept (``materials.m.Od[0]`` with no ``Od``), where
+    ``default_of`` knows the parser's default for it: the other components
+    keep their default values. Every other step must exist.
 
     Raises
     ------
@@ -221,6 +238,7 @@ def resolve(param: Param, data: dict) -> Param:
         Naming the first step that does not exist, or a key that does not hold a
         number (or an array of numbers), or a non-integral value for an integer key.
     """
+    param = replace(param, whole_array=0, default=None)
     node: Any = data
     for i, step in enumerate(param.path):
         here = _key_text(param.path[:i]) or "the scene"
@@ -235,32 +253,49 @@ def resolve(param: Param, data: dict) -> Param:
             node = node[step]
             continue
         if isinstance(node, list):
+            if step.isdigit():  # lights.0.intensity
+                fixed = _key_text((*param.path[:i], int(step), *param.path[i + 1:]))
+                raise ParamError(param.spec, f"{here} is an array: index it with [i], not .{step} "
+                                 f"(write {fixed})")
+            fixed = _key_text((*param.path[:i], 0, *param.path[i:]))
             raise ParamError(param.spec, f"{here} is an array: index it with [i] before .{step} "
-                             f"(e.g. {here}[0].{step})")
+                             f"(e.g. {fixed})")
         if not isinstance(node, dict):
             raise ParamError(param.spec, f"{here} is {_describe(node)}, it has no key {step!r}")
         if step not in node:
-            if last:
-                return _settle(param, None)
-            known = ", ".join(sorted(map(str, node))) or "nothing"
             whole = _key_text(param.path[:i + 1])
-            # An absent colour has a default the scene file does not show: sweep it whole instead.
-            hint = (f"; set {whole} in the scene file to sweep one component, or sweep it whole "
-                    f"({whole}=...)" if isinstance(param.path[i + 1], int) else "")
-            raise ParamError(param.spec, f"{_key_text(param.path[:i + 1])} is not in the scene "
-                             f"({here} holds {known}){hint}")
+            default = default_of(param.path[:i + 1]) if default_of is not None else None
+            array = _is_array(default)
+            if last:
+                if array:  # a whole colour left at its default: each value sets every component
+                    return replace(param, values=tuple(float(v) for v in param.values),
+                                   whole_array=len(default))
+                return _settle(param, None)
+            if array and i == len(param.path) - 2 and isinstance(param.path[-1], int):
+                k = param.path[-1]
+                if k >= len(default):
+                    raise ParamError(param.spec, f"{whole} has {len(default)} components (indices "
+                                     f"0..{len(default) - 1}), no [{k}]")
+                return replace(param, values=tuple(float(v) for v in param.values), default=tuple(default))
+            known = ", ".join(sorted(map(str, node))) or "nothing"
+            hint = ""
+            if _is_number(default) and isinstance(param.path[i + 1], int):
+                hint = f"; it is a number (default {format_value(default)}), not an array: sweep {whole}=..."
+            raise ParamError(param.spec, f"{whole} is not in the scene ({here} holds {known}){hint}")
         node = node[step]
     return _settle(param, node)
+
+
+def _is_array(value: Any) -> bool:
+    return isinstance(value, list | tuple) and bool(value) and all(_is_number(v) for v in value)
 
 
 def _settle(param: Param, current: Any) -> Param:
     """Integer values for integer keys; the array length for a whole-array key."""
     if current is None:  # absent: whole numbers as integers (the parser wants them for spp, width, …)
-        return Param(param.key, param.path, tuple(int(v) if float(v).is_integer() else v
-                                                 for v in param.values), param.spec)
-    if isinstance(current, list) and current and all(_is_number(c) for c in current):
-        return Param(param.key, param.path, tuple(float(v) for v in param.values), param.spec,
-                     whole_array=len(current))
+        return replace(param, values=tuple(int(v) if float(v).is_integer() else v for v in param.values))
+    if _is_array(current):
+        return replace(param, values=tuple(float(v) for v in param.values), whole_array=len(current))
     if not _is_number(current):
         raise ParamError(param.spec, f"{param.key} is {_describe(current)}, not a number")
     if isinstance(current, int):
@@ -268,14 +303,20 @@ def _settle(param: Param, current: Any) -> Param:
         if bad:
             raise ParamError(param.spec, f"{param.key} holds an integer; the value {format_value(bad[0])} "
                              "is not a whole number")
-        return Param(param.key, param.path, tuple(int(v) for v in param.values), param.spec)
-    return Param(param.key, param.path, tuple(float(v) for v in param.values), param.spec)
+        return replace(param, values=tuple(int(v) for v in param.values))
+    return replace(param, values=tuple(float(v) for v in param.values))
 
 
 def apply(data: Any, param: Param, value: Number) -> None:
-    """Set ``param`` to ``value`` in ``data`` (a copy the caller owns), in place."""
+    """Set ``param`` to ``value`` in ``data`` (a copy the caller owns), in place.
+
+    A component of an array the scene leaves out first puts the parser's
+    default array there (:attr:`Param.default`).
+    """
     node = data
     for step in param.path[:-1]:
+        if param.default is not None and isinstance(node, dict) and step not in node:
+            node[step] = list(param.default)
         node = node[step]
     node[param.path[-1]] = [value] * param.whole_array if param.whole_array else value
 

@@ -13,7 +13,15 @@ from typing import Any
 
 from phongref.errors import PhongrefError
 from phongref.sweep.cell import TMP_PREFIX, CellTask, cells_dir, read_cell
-from phongref.sweep.grid import RENDERERS, Cell, build_grid, cell_key, validate_cells
+from phongref.sweep.grid import (
+    RENDERERS,
+    Cell,
+    absolute_files,
+    build_grid,
+    cell_key,
+    file_digests,
+    validate_cells,
+)
 from phongref.sweep.metrics import check_metric
 from phongref.sweep.params import Param, parse_param
 
@@ -37,6 +45,8 @@ class Plan:
     out: Path
     metric: str
     encoding: str
+    #: Every file the scene names (absolute) and the SHA-256 of its contents (part of each cell's hash).
+    files: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -76,17 +86,25 @@ def _claim_folder(out: Path) -> None:
         raise PhongrefError(f"-o {out}: holds another phongref page (a report or gallery); not replacing it: "
                             "choose another folder")
     if (out / PAGE).exists() or (out / PAGE).is_symlink():
-        try:
-            ours = json.loads((out / SUMMARY_FILE).read_text(encoding="utf-8")).get("phongref") == "sweep"
-        except (OSError, ValueError, AttributeError):
-            ours = False
-        if not ours:
-            raise PhongrefError(f"-o {out}: {out / PAGE} was not written by phongref sweep (no "
-                                f"{SUMMARY_FILE}); not replacing it: choose another folder")
+        summary = out / SUMMARY_FILE
+        why = ""
+        if not summary.exists():
+            why = f"no {SUMMARY_FILE}"
+        else:
+            try:
+                data = json.loads(summary.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
+                why = f"its {SUMMARY_FILE} is unreadable: {getattr(exc, 'strerror', None) or exc}"
+            else:
+                if not isinstance(data, dict) or data.get("phongref") != "sweep":
+                    why = f"its {SUMMARY_FILE} is not a sweep's"
+        if why:
+            raise PhongrefError(f"-o {out}: {out / PAGE} was not written by phongref sweep ({why}); not "
+                                "replacing it: choose another folder")
 
 
-def _base_scene(item: str) -> tuple[str, str, str, dict[str, Any]]:
-    """A setup or scene file → (display name, thresholds name, source path, TOML data).
+def _base_scene(item: str) -> tuple[str, str, str, dict[str, Any], Any]:
+    """A setup or scene file → (display name, thresholds name, source path, TOML data, parsed scene).
 
     The scene is loaded (and so validated, its warnings shown once) before the
     sweep changes anything in it.
@@ -98,7 +116,7 @@ def _base_scene(item: str) -> tuple[str, str, str, dict[str, Any]]:
     data = tomllib.loads(Path(scene.source).read_text(encoding="utf-8"))
     # A scene file's thresholds go by its file name, which is never a setup's (phongref compare's rule).
     thresholds = name if setups.is_setup(item) else Path(item).name
-    return name, thresholds, scene.source, data
+    return name, thresholds, scene.source, data, scene
 
 
 def plan_sweep(scene: str, params: list[str | Param], out: str | Path, renderer: str = "native",
@@ -134,17 +152,23 @@ def plan_sweep(scene: str, params: list[str | Param], out: str | Path, renderer:
     out = Path(out)
     _claim_folder(out)
     metric = check_metric(metric, renderer)
-    name, thresholds, source, data = _base_scene(scene)
+    name, thresholds, source, data, base = _base_scene(scene)
     parsed = [parse_param(p) if isinstance(p, str) else p for p in params]
-    resolved, cells = build_grid(data, parsed)
+    # File names absolute, so that a worker in another folder reads the same files; their contents
+    # go into each cell's hash, so that an edited texture or mesh renders its cells again.
+    data, files = absolute_files(data, source)
+    digests = file_digests(files)
+    resolved, cells = build_grid(data, parsed, base)
     validate_cells(cells, resolved, source, MIN_SIDE if renderer == "both" else 1)
     folder = str(out.resolve())
-    tasks = [CellTask(key=cell_key(c, renderer, source, encoding, thresholds), label=c.label(resolved),
+    where = str(Path(source).resolve()) if not source.startswith("<") else source
+    tasks = [CellTask(key=cell_key(c, renderer, source, encoding, thresholds, digests),
+                      label=c.label(resolved),
                       params=tuple((p.key, v) for p, v in zip(resolved, c.values, strict=True)),
-                      index=c.index, data=c.data, source=source, renderer=renderer, encoding=encoding,
+                      index=c.index, data=c.data, source=where, renderer=renderer, encoding=encoding,
                       name=thresholds, out=folder)
              for c in cells]
-    return Plan(name, source, renderer, resolved, cells, tasks, out, metric, encoding)
+    return Plan(name, source, renderer, resolved, cells, tasks, out, metric, encoding, digests)
 
 
 def _clean_stale(folder: Path) -> None:
@@ -170,37 +194,36 @@ def _clean_stale(folder: Path) -> None:
 
 
 def run_sweep(plan: Plan, executor: str = "dask", scheduler: str | None = None, workers: int | None = None,
-              command: str | None = None) -> SweepResult:
+              command: str | None = None, via: str | None = None) -> SweepResult:
     """Render the cells of ``plan`` not yet in its folder, then write the page.
 
     ``executor``: ``"dask"`` (a local cluster, or the one at ``scheduler``) or
-    ``"local"`` (this process, one cell after another).
+    ``"local"`` (this process, one cell after another). ``via`` names the
+    scheduler's address in messages (``$DASK_SCHEDULER_ADDRESS=…``; default
+    ``--scheduler …``). Should the cluster not be reached (or anything stop
+    the run before a cell is written), the folders this run made are removed.
     """
-    from phongref.progress import progress_bar
-    from phongref.sweep.execute import open_executor
     from phongref.sweep.page import write_page
 
     start = time.perf_counter()
     folder = cells_dir(plan.out)
+    made, p = [], folder  # the folders this run makes, deepest first
+    while not p.exists() and p != p.parent:
+        made.append(p)
+        p = p.parent
     folder.mkdir(parents=True, exist_ok=True)
-    _clean_stale(folder)
-    found = {t.key: read_cell(folder / t.key) for t in plan.tasks}
-    todo = [t for t in plan.tasks if found[t.key] is None]
-    records: dict[str, dict[str, Any]] = {k: v for k, v in found.items() if v is not None}
-    where = "nothing to render"
-    with progress_bar(f"sweep {plan.name}", len(plan.tasks)) as advance:
-        if len(plan.tasks) > len(todo):
-            advance("already rendered", steps=len(plan.tasks) - len(todo))
-        if todo:
-            with open_executor(executor, plan.out, len(todo), scheduler, workers) as (run, where):
-                for task, record in run(todo):
-                    if record.get("status") == "ok" and read_cell(folder / task.key) is None:
-                        record = record | {"status": "error", "error": (
-                            f"rendered on {record.get('host')}, but {folder / task.key} is not here: the "
-                            "workers must write to this machine's file system (one machine, or a shared "
-                            "one)")}
-                    records[task.key] = record
-                    advance(task.label)
+    try:
+        _clean_stale(folder)
+        found = {t.key: read_cell(folder / t.key) for t in plan.tasks}
+        todo = [t for t in plan.tasks if found[t.key] is None]
+        records, where = _render_missing(plan, todo, found, executor, scheduler, workers, via)
+    except BaseException:
+        for p in made:  # a folder that holds anything now stays
+            try:
+                p.rmdir()
+            except OSError:
+                break
+        raise
     ordered = [records[t.key] for t in plan.tasks]
     seconds = time.perf_counter() - start
     variants = sorted({r["variant"] for r in ordered if r.get("variant")})
@@ -209,3 +232,30 @@ def run_sweep(plan: Plan, executor: str = "dask", scheduler: str | None = None, 
                          plan.out / PAGE, variants)
     write_page(result, command)
     return result
+
+
+def _render_missing(plan: Plan, todo: list[CellTask], found: dict[str, dict[str, Any] | None], executor: str,
+                    scheduler: str | None, workers: int | None,
+                    via: str | None) -> tuple[dict[str, dict[str, Any]], str]:
+    """Render ``todo``: the record of every cell by key, and what rendered them."""
+    from phongref.progress import progress_bar
+    from phongref.sweep.execute import open_executor
+
+    folder = cells_dir(plan.out)
+    records = {k: v for k, v in found.items() if v is not None}
+    where = "nothing to render"
+    with progress_bar(f"sweep {plan.name}", len(plan.tasks)) as advance:
+        if len(plan.tasks) > len(todo):
+            advance("already rendered", steps=len(plan.tasks) - len(todo))
+        if todo:
+            with open_executor(executor, plan.out, len(todo), scheduler, workers, via,
+                               tuple(plan.files)) as (run, where):
+                for task, record in run(todo):
+                    if record.get("status") == "ok" and read_cell(folder / task.key) is None:
+                        record = record | {"status": "error", "error": (
+                            f"rendered on {record.get('host')}, but {folder / task.key} is not here: the "
+                            "workers must write to this machine's file system (one machine, or a shared "
+                            "one)")}
+                    records[task.key] = record
+                    advance(task.label)
+    return records, where

@@ -227,9 +227,43 @@ def phong_specular(
     """
     # The cosine is kept in [0, 1] (above 1 only by rounding; NaN where L = -V
     # leaves H undefined), so the power never overflows before it is masked.
-    lobe = np.fmin(np.fmax(R_dot_V, 0), 1) ** np.asarray(n) * (np.asarray(N_dot_L) > 0)
+    lobe = _lit_power(np.fmin(np.fmax(R_dot_V, 0), 1), np.asarray(n), np.asarray(N_dot_L) > 0)
     scale = np.asarray(fatt) * np.asarray(ks) * lobe
     return np.asarray(Os) * _scalar(scale) * np.asarray(Ip)
+
+
+def _lit_power(c: np.ndarray, n: np.ndarray, lit: np.ndarray) -> np.ndarray:
+    """``c**n · lit`` for cosines ``c`` in [0, 1] and exponents ``n > 0``, as numpy's power gives it.
+
+    Most samples need no power: ``0**n = 0`` and ``1**n = 1``, unlit samples
+    are 0, and where ``c**n`` is below an eighth of the smallest subnormal
+    (``2**-152`` in float32) numpy's power underflows to 0 — which it takes
+    ~100× longer to find than a normal power (its vector loop falls back to
+    scalar code there). Only the lit cosines in between are raised, by the
+    same power (``tests/test_native_kernels.py`` checks it against the whole
+    array's).
+    """
+    c, lit = np.broadcast_arrays(c, lit)
+    if c.ndim == 0 or np.broadcast_shapes(c.shape, n.shape) != c.shape:
+        return c**n * lit
+    # c in the power's precision, 0 where unlit.
+    lobe = np.multiply(c, lit, dtype=np.result_type(c, n), order="C")
+    flat = lobe.reshape(-1)  # a view (lobe is a new C-contiguous array)
+    # (Indices, not a boolean mask: numpy gathers and scatters by index several times faster.)
+    rows = np.flatnonzero((flat > 0) & (flat < 1))
+    # A scalar n stays a scalar: numpy squares for n = 2 rather than calling pow, here as there.
+    exponent = n if n.ndim == 0 else np.take(np.broadcast_to(n, c.shape).reshape(-1), rows)
+    base = np.take(c.reshape(-1), rows)
+    # c**n is below an eighth of the smallest subnormal (float32: 2**-149, and half of it rounds to 0)
+    # where c < 2**(-152/n), float32: the threshold's own rounding (a few ulps) is far inside that
+    # margin (a factor 8**(1/n) ≥ 1 + 2e-6 for n ≤ MAX_EXPONENT = 1e6).
+    raised = np.zeros(base.shape, lobe.dtype)
+    dtype = lobe.dtype.type
+    underflow = dtype(np.log2(np.finfo(dtype).smallest_subnormal) - 3)
+    big = np.flatnonzero(base >= np.exp2(underflow / np.asarray(exponent, dtype)))
+    raised[big] = np.take(base, big) ** (exponent if n.ndim == 0 else np.take(exponent, big))
+    flat[rows] = raised
+    return lobe
 
 
 def barycentric_interpolation(values: ArrayLike, bary: ArrayLike) -> np.ndarray:

@@ -8,10 +8,12 @@ which is what Mitsuba's ``stratified`` sampler with ``jitter = false`` gives.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
+from phongref.native.shapes import KERNEL_MIN_RAYS, kernels_pay
 from phongref.scene import Camera
 
 __all__ = ["strata_offsets", "primary_rays"]
@@ -20,6 +22,14 @@ __all__ = ["strata_offsets", "primary_rays"]
 def strata_offsets(k: int) -> np.ndarray:
     """Centres of a k×k grid of strata inside the unit pixel, ``(k,)``."""
     return (np.arange(k, dtype=np.float64) + 0.5) / k
+
+
+@functools.lru_cache(maxsize=32)
+def _to_world(camera: Camera) -> np.ndarray:
+    """``camera.to_world()``, once per camera (a render asks for it on every tile), read-only."""
+    m = camera.to_world()
+    m.setflags(write=False)
+    return m
 
 
 def primary_rays(camera: Camera, width: int, height: int, k: int,
@@ -50,7 +60,7 @@ def primary_rays(camera: Camera, width: int, height: int, k: int,
     """
     rows = rows or slice(0, height)
     cols = cols or slice(0, width)
-    to_world = camera.to_world()
+    to_world = _to_world(camera)
     left, up, forward = to_world[:3, 0], to_world[:3, 1], to_world[:3, 2]
     tan_half = math.tan(math.radians(camera.fov) / 2)
     offsets = strata_offsets(k)
@@ -61,6 +71,13 @@ def primary_rays(camera: Camera, width: int, height: int, k: int,
     y = (tan_half * height / width * (1 - 2 * sy)).astype(np.float32)[:, None, :, None]  # (k_b, 1, R, 1)
     shape = (k, k, rows.stop - rows.start, cols.stop - cols.start)
     d = np.empty((3, *shape), dtype=np.float32)
+    # The same float32 operations in one pass, in a render large enough for the kernels (see shapes).
+    if kernels_pay(width * height * k * k) and math.prod(shape) >= KERNEL_MIN_RAYS:
+        from phongref.native.kernels import camera_directions
+
+        camera_directions(forward.astype(np.float32), left.astype(np.float32), up.astype(np.float32),
+                          np.ascontiguousarray(x[0, :, 0, :]), np.ascontiguousarray(y[:, 0, :, 0]), d)
+        return to_world[:3, 3].astype(np.float32), d.reshape(3, -1).T
     for c in range(3):
         d[c] = np.float32(forward[c]) + x * np.float32(left[c]) + y * np.float32(up[c])
     d = d.reshape(3, -1)

@@ -7,6 +7,7 @@ the shading and the film stay unchanged.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -75,7 +76,7 @@ class Hits:
     corners: np.ndarray | None = None
     weights: np.ndarray | None = None
 
-    @property
+    @functools.cached_property
     def n(self) -> np.ndarray:
         """The shading normal N turned to face the viewer, ``(N, 3)``.
 
@@ -83,10 +84,20 @@ class Hits:
         ``classic_phong`` mirrors its shading frame the same way). On a
         smooth mesh ns and ng can disagree about the viewer's side near a
         silhouette; the shading normal decides.
+
+        Computed once per record (a new record, from :meth:`take` or
+        ``dataclasses.replace``, computes its own); a ray caster that has it
+        already may hand it over with :meth:`know_n`.
         """
         ns, v = self.ns, self.v
         facing = ns[:, 0] * v[:, 0] + ns[:, 1] * v[:, 1] + ns[:, 2] * v[:, 2]
         return ns * np.where(facing < 0, np.float32(-1), np.float32(1))[:, None]
+
+    def know_n(self, n: np.ndarray) -> Hits:
+        """Take ``n`` as :attr:`n`: the caller computed it with the same float32 operations
+        (:func:`~phongref.native.kernels.analytic_hits` does); returns the record."""
+        self.__dict__["n"] = n
+        return self
 
     def take(self, rows: np.ndarray) -> Hits:
         """The entries ``rows`` of the record, as a record (the layout of each array kept)."""

@@ -6,10 +6,11 @@ import numpy as np
 
 from phongref import models
 from phongref.models import dot
-from phongref.native.shapes import Geometry, vec_outer
+from phongref.native.shapes import Geometry, soa, vec_outer
 from phongref.scene import DirectionalLight, PointLight
 
-__all__ = ["fatt", "shadow_origins", "shadowed", "RAY_EPSILON", "SHADOW_EPSILON"]
+__all__ = ["fatt", "light_vectors", "shadow_origins", "shadowed", "light_blocked", "RAY_EPSILON",
+           "SHADOW_EPSILON"]
 
 f32 = np.float32
 _INF = f32(np.inf)
@@ -22,6 +23,36 @@ def fatt(light: PointLight, d: np.ndarray) -> np.ndarray:
     if att.kind == "inverse_square":
         return models.fatt_inverse_square(d)
     return models.fatt_foley(d, *att.c)
+
+
+def light_vectors(light: DirectionalLight | PointLight, P: np.ndarray, N: np.ndarray, V: np.ndarray,
+                  geometry: Geometry | None = None
+                  ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray | None]:
+    """The unit direction L from hits ``P`` to the light, the distance, ``N·L`` and ``L·V``.
+
+    A directional light's L is one ``(3,)`` vector and its distance None; a
+    point light's L is ``(N, 3)`` (``to_light / d``, where ``d`` is held at
+    1e-12 or more: a light exactly on the surface has no direction, L = 0,
+    no light). ``L·V`` is None unless a large float32 batch of a
+    ``geometry`` that runs the kernels computed it with the rest
+    (:func:`~phongref.native.kernels.light_vectors`, the same float32
+    operations in one pass).
+    """
+    directional = isinstance(light, DirectionalLight)
+    if directional:
+        L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+    if geometry is not None and geometry.use_kernels(P.shape[0], P, N, V):
+        from phongref.native import kernels
+
+        where = L if directional else np.asarray(light.position, f32)
+        L3, dist, N_dot_L, L_dot_V = kernels.light_vectors(soa(P), soa(N), soa(V), where, not directional)
+        return (L, None, N_dot_L, L_dot_V) if directional else (L3.T, dist, N_dot_L, L_dot_V)
+    dist = None
+    if not directional:
+        to_light = np.asarray(light.position, f32) - P
+        dist = np.maximum(np.sqrt(dot(to_light, to_light)), f32(1e-12))
+        L = to_light / dist[:, None]
+    return L, dist, dot(N, L), None
 
 
 #: Mitsuba's float32 ray epsilons (``math::RayEpsilon``, ``ShadowEpsilon``):
@@ -61,3 +92,23 @@ def shadowed(geometry: Geometry, origin: np.ndarray, light: DirectionalLight | P
     return geometry.occluded(origin, L, dist * (1 - SHADOW_EPSILON), start)
 
 
+def light_blocked(geometry: Geometry, P: np.ndarray, ng: np.ndarray, L: np.ndarray,
+                  light: DirectionalLight | PointLight, start: np.ndarray) -> np.ndarray:
+    """Whether the shadow ray from each hit ``P`` (normal ``ng``, direction ``L`` to the light) is blocked.
+
+    :func:`shadowed` from :func:`shadow_origins`; large float32 batches build
+    the rays with :func:`~phongref.native.kernels.shadow_rays` instead (the
+    same operations, one pass, no temporaries).
+    """
+    if not geometry.use_kernels(P.shape[0], P, ng, L):
+        return shadowed(geometry, shadow_origins(P, ng, L), light, start)
+    from phongref.native.kernels import shadow_rays
+
+    if isinstance(light, DirectionalLight):
+        towards = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+        point = False
+    else:
+        towards = np.asarray(light.position, f32)
+        point = True
+    origin, d, t_max = shadow_rays(soa(P), soa(ng), soa(L), towards, point, f32(1 - SHADOW_EPSILON))
+    return geometry.occluded(origin.T, d.T, t_max if point else _INF, start)

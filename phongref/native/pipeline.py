@@ -1,10 +1,14 @@
 """The native renderer: camera samples → hits → shading → film → image.
 
 Each stage is a plain function of arrays. Images are rendered in bands of
-rows small enough to stay in cache (memory stays bounded whatever the image
-size), and bands are spread over a thread pool: numpy releases the GIL inside
-its array loops (on the 2-core development VM that gains only ~1.2×: the
-loops are short and memory-bound).
+``BAND_SAMPLES`` samples (memory stays bounded whatever the image size), and
+bands are spread over a thread pool: numpy and the numba kernels
+(:mod:`phongref.native.kernels`, in renders large enough for them) release the
+GIL inside their loops. On the 2-vCPU development VM that gains little: the
+passes over a band stream memory, and its two vCPUs share one core's caches
+and bandwidth (a compute-bound numba loop runs 2× faster on two threads there,
+a streaming one 0.95×). Smaller bands fit the cache better but cost more
+Python per sample: 64k was the fastest of 8k–128k.
 """
 
 from __future__ import annotations
@@ -19,9 +23,11 @@ import numpy as np
 from phongref import memory
 from phongref.native.camera import primary_rays
 from phongref.native.film import LABEL_LIGHTS, NO_OBJECT, SampleImage
+from phongref.native.heap import keep_freed_memory
+from phongref.native.hits import Hits
 from phongref.native.materials import ShadingTables
 from phongref.native.shading import bake_meshes, shade_hits
-from phongref.native.shapes import Geometry
+from phongref.native.shapes import Geometry, kernels_pay
 from phongref.scene import Scene
 from phongref.scene.textures import label_cells
 
@@ -38,6 +44,13 @@ f32 = np.float32
 
 #: Perturbed renders a Whitted sample image takes to measure each sample's sensitivity.
 SENSITIVITY_SEEDS = 2
+
+
+def _prepare_heap(samples: int) -> None:
+    """Keep freed band memory in the heap for a large render (:mod:`phongref.native.heap`: numpy's
+    temporaries otherwise page-fault, and the faults serialise the tile threads)."""
+    if kernels_pay(samples):
+        keep_freed_memory()
 
 
 def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
@@ -62,20 +75,17 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
         lab[:, 1] = tree[0]  # the ray-tree path (see phongref.native.whitted)
         lab[:, LABEL_LIGHTS:] = tree[2]
         return radiance, lab
-    if raster is None:
-        idx, hits = geometry.trace(origin, d, want_uv=tables.needs_uv)
-    else:
-        idx, hits = raster.trace(origin, d, rows, cols, want_uv=tables.needs_uv)
     count = d.shape[0]
-    seen = np.zeros((idx.size, len(scene.lights)), dtype=bool) if labels else None
+    idx, hits, shaded, seen = _shade_rays(scene, geometry, tables, baked, origin, d, rows, cols, raster,
+                                          labels)
     if idx.size == count:  # every sample hit something
         # (3, N) memory
-        radiance = np.ascontiguousarray(shade_hits(hits, scene, tables, geometry, baked, seen).T)
+        radiance = np.ascontiguousarray(shaded.T)
     else:
         radiance = np.empty((3, count), dtype=f32)
         radiance[:] = tables.background[:, None]
         if idx.size:
-            radiance[:, idx] = shade_hits(hits, scene, tables, geometry, baked, seen).T
+            radiance[:, idx] = shaded.T
     if not labels:
         return radiance, None
     lab = np.zeros((count, LABEL_LIGHTS + len(scene.lights)), dtype=np.int32)
@@ -84,6 +94,20 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
     lab[idx, 1] = prim_labels(scene, hits)
     lab[idx, LABEL_LIGHTS:] = seen
     return radiance, lab
+
+
+def _shade_rays(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
+                origin: np.ndarray, d: np.ndarray, rows: slice, cols: slice, raster: Rasterizer | None,
+                labels: bool) -> tuple[np.ndarray, Hits, np.ndarray, np.ndarray | None]:
+    """The local model along a tile's camera rays: the rays that hit, their hits, their radiance
+    ``(M, 3)`` and (with ``labels``) which lights each sees."""
+    if raster is None:
+        idx, hits = geometry.trace(origin, d, want_uv=tables.needs_uv)
+    else:
+        idx, hits = raster.trace(origin, d, rows, cols, want_uv=tables.needs_uv)
+    seen = np.zeros((idx.size, len(scene.lights)), dtype=bool) if labels else None
+    shaded = shade_hits(hits, scene, tables, geometry, baked, seen) if idx.size else np.zeros((0, 3), f32)
+    return idx, hits, shaded, seen
 
 
 def prim_labels(scene: Scene, hits) -> np.ndarray:
@@ -104,12 +128,29 @@ def prim_labels(scene: Scene, hits) -> np.ndarray:
 
 
 def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
-                 rows: slice, cols: slice, raster: Rasterizer | None = None) -> np.ndarray:
-    k = scene.render.strata
+                 rows: slice, cols: slice, out: np.ndarray, raster: Rasterizer | None = None) -> None:
+    """Render a tile into ``out``, its ``(rows, cols)`` view of the image."""
+    r = scene.render
+    k = r.strata
+    if r.integrator == "local" and geometry.kernels:
+        # The hits' radiance goes straight into the pixels (background, box filter: one kernel pass).
+        from phongref.native.kernels import film_tile
+
+        origin, d = primary_rays(scene.camera, r.width, r.height, k, rows, cols)
+        idx, _, shaded, _ = _shade_rays(scene, geometry, tables, baked, origin, d, rows, cols, raster, False)
+        film_tile(np.require(shaded.T, f32, ["C", "W"]), idx, d.shape[0], tables.background, k,
+                  f32(1 / (k * k)), out)
+        return
     radiance, _ = _trace_tile(scene, geometry, tables, baked, rows, cols, raster=raster)
-    # Box filter: the mean of each pixel's k² stratum samples (contiguous slabs).
+    out[...] = filter_tile(radiance, k, rows.stop - rows.start, cols.stop - cols.start)
+
+
+def filter_tile(radiance: np.ndarray, k: int, nr: int, nc: int) -> np.ndarray:
+    """The box filter: the mean of each pixel's k² stratum samples, ``(3, k²·nr·nc)`` camera order →
+    ``(nr, nc, 3)`` (:func:`~phongref.native.kernels.film_tile` in one pass)."""
+    # The strata are contiguous slabs: summed slab by slab, in float32.
     band = radiance.reshape(3, k * k, -1).sum(axis=1) * f32(1 / (k * k))
-    return band.reshape(3, rows.stop - rows.start, cols.stop - cols.start).transpose(1, 2, 0)
+    return band.reshape(3, nr, nc).transpose(1, 2, 0)
 
 
 def _tiles(width: int, height: int, spp: int) -> list[tuple[slice, slice]]:
@@ -154,6 +195,7 @@ def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
     r = scene.render
     memory.require_memory(memory.native_samples_bytes(r.width, r.height, r.spp, len(scene.lights)),
                           f"a sample-by-sample native render of {r.width}×{r.height} at {r.spp} spp")
+    _prepare_heap(r.width * r.height * r.spp)
     k = r.strata
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
@@ -200,6 +242,7 @@ def render_terms(scene: Scene, raster: str | None = None) -> dict[str, np.ndarra
     names = term_names(scene)
     memory.require_memory(memory.native_terms_bytes(r.width, r.height, r.spp, len(names)),
                           f"the {len(names)} term images of {r.width}×{r.height} at {r.spp} spp")
+    _prepare_heap(r.width * r.height * r.spp)
     k = r.strata
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
@@ -257,6 +300,7 @@ def render(scene: Scene, *, threads: int | None = None,
     r = scene.render
     memory.require_memory(memory.native_render_bytes(r.width, r.height, r.spp, BAND_SAMPLES, threads),
                           f"a native render of {r.width}×{r.height} at {r.spp} spp")
+    _prepare_heap(r.width * r.height * r.spp)
     geometry = Geometry(scene)
     tables = ShadingTables.from_scene(scene)
     baked = bake_meshes(scene, tables, geometry)
@@ -268,7 +312,7 @@ def render(scene: Scene, *, threads: int | None = None,
 
     def work(tile: tuple[slice, slice]) -> tuple[slice, slice]:
         rows, cols = tile
-        image[rows, cols] = _render_tile(scene, geometry, tables, baked, rows, cols, rasterizer)
+        _render_tile(scene, geometry, tables, baked, rows, cols, image[rows, cols], rasterizer)
         return tile
 
     def finished(tile: tuple[slice, slice]) -> None:

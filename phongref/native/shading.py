@@ -17,9 +17,9 @@ from phongref import models
 from phongref.models import dot
 from phongref.native.hits import Hits
 from phongref.native.lights import fatt as light_fatt
-from phongref.native.lights import shadow_origins, shadowed
+from phongref.native.lights import light_blocked, light_vectors
 from phongref.native.materials import ShadingTables, gather, textured
-from phongref.native.shapes import Geometry
+from phongref.native.shapes import Geometry, vec_take
 from phongref.native.terms import term_index
 from phongref.scene import DirectionalLight, MeshObject, Scene
 
@@ -66,35 +66,34 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
     def field(name: str):  # a material field per hit, its textures looked up at the hit's uv
         return textured(tables, name, gather(getattr(tables, name), m), m, hits.uv)
 
-    Od, Os = field("Od"), field("Os")
-    kd, ks, n = field("kd"), field("ks"), gather(tables.n, m)
+    Od, kd = field("Od"), field("kd")
     I = models.ambient(tables.Ia, field("ka"), Od)
     keep("ambient", I)
     if tables.has("ki"):
         ki = models.emission(field("ki"))
         keep("emission", ki)
         I += ki
-    blinn = gather(tables.blinn, m)
-    any_blinn, all_blinn = bool(blinn.any()), bool(blinn.all())
     specular = tables.has("ks")
-    N_dot_V = dot(N, V).astype(np.float64) if specular else None
+    if specular:
+        # The specular term only where ks ≠ 0 (elsewhere it is exactly +0, as fatt, Os and the lobe are
+        # finite, and adding it changes no I ≥ 0): a floor without highlights under a shiny ball takes
+        # no powers.
+        ks = field("ks")
+        spec = _nonzero_rows(ks)
+        sub = _rows(spec)
+        ks, Os, n = sub(ks), sub(field("Os")), sub(gather(tables.n, m))
+        blinn = sub(gather(tables.blinn, m))
+        any_blinn, all_blinn = bool(np.any(blinn)), bool(np.all(blinn))
+        N_s, V_s = sub(N), sub(V)
+        N_dot_V = dot(N_s, V_s).astype(np.float64)
     shadows = scene.render.shadows and geometry is not None
     for j, light in enumerate(scene.lights):
         Ip = np.asarray(light.intensity, f32)
-        if isinstance(light, DirectionalLight):
-            L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
-            fatt = f32(1)
-        else:
-            to_light = np.asarray(light.position, f32) - P
-            # A light exactly on the surface has no direction: L = 0, no light.
-            dist = np.maximum(np.sqrt(dot(to_light, to_light)), f32(1e-12))
-            L = to_light / dist[:, None]
-            fatt = light_fatt(light, dist)
-        N_dot_L = dot(N, L)
+        L, dist, N_dot_L, L_dot_V = light_vectors(light, P, N, V, geometry)
+        fatt = f32(1) if isinstance(light, DirectionalLight) else light_fatt(light, dist)
         blocked = None
         if shadows:
-            origin = shadow_origins(P, hits.ng, L)
-            blocked = shadowed(geometry, origin, light, hits.obj)
+            blocked = light_blocked(geometry, P, hits.ng, L, light, hits.obj)
         if label_N is not None:
             # A perturbed normal lights a point only where it and the surface's own normal put the
             # light on the same side (as Mitsuba's bumpmap and normalmap: cos θ_o in both frames of one sign).
@@ -108,10 +107,18 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
         keep(f"diffuse_{j}", diffuse)
         I += diffuse
         if specular:
-            lobe = _lobe_cosine(N_dot_L, N_dot_V, dot(L, V), blinn, any_blinn, all_blinn)
-            highlight = models.phong_specular(Ip, ks, Os, lobe, n, N_dot_L, fatt)
-            keep(f"specular_{j}", highlight)
-            I += highlight
+            N_dot_L_s = sub(N_dot_L)
+            # (A directional light's L is one (3,) vector.)
+            L_dot_V_s = dot(sub(L) if L.ndim == 2 else L, V_s) if L_dot_V is None else sub(L_dot_V)
+            lobe = _lobe_cosine(N_dot_L_s, N_dot_V, L_dot_V_s, blinn, any_blinn, all_blinn)
+            highlight = models.phong_specular(Ip, ks, Os, lobe, n, N_dot_L_s, sub(fatt))
+            if spec is None:
+                keep(f"specular_{j}", highlight)
+                I += highlight
+            else:
+                if terms is not None:
+                    terms[index[f"specular_{j}"], spec] = highlight
+                _add_rows(I, spec, highlight)
     cue = scene.depth_cue
     if cue is not None:
         # The distance from the eye, not the ray's t (they differ after a bounce).
@@ -123,6 +130,31 @@ def shade(hits: Hits, scene: Scene, tables: ShadingTables, geometry: Geometry | 
             terms[:fog] *= so[None, :, None]
             terms[fog] = (1 - so)[:, None] * np.asarray(cue.colour, f32)
     return I
+
+
+def _nonzero_rows(x) -> np.ndarray | None:
+    """The rows where a per-hit coefficient is non-zero, or None for all of them."""
+    if np.ndim(x) == 0:
+        return None
+    rows = np.flatnonzero(x)
+    return None if rows.size == np.shape(x)[0] else rows
+
+
+def _rows(rows: np.ndarray | None):
+    """``sub(x)``: the rows ``rows`` of a per-hit array, ``(N,)`` or ``(N, 3)`` (its layout kept), or
+    ``x`` itself if it is a scalar or ``rows`` is None."""
+    def sub(x):
+        return x if rows is None or np.ndim(x) == 0 else vec_take(x, rows)
+
+    return sub
+
+
+def _add_rows(I: np.ndarray, rows: np.ndarray, x: np.ndarray) -> None:
+    """``I[rows] += x`` for ``(N, 3)`` and ``(M, 3)`` arrays in ``(3, N)`` memory, one component at a
+    time (numpy gathers and scatters a contiguous component by index several times faster)."""
+    for c in range(3):
+        Ic = I[:, c]
+        Ic[rows] = np.take(Ic, rows) + x[:, c]
 
 
 def _lobe_cosine(N_dot_L: np.ndarray, N_dot_V: np.ndarray, L_dot_V: np.ndarray, blinn,

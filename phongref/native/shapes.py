@@ -28,6 +28,27 @@ __all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_o
 _NO_HIT = np.float32(np.inf)
 f32 = np.float32
 
+#: Renders of at least this many samples (512² at 1 spp) run the numba kernels of
+#: :mod:`phongref.native.kernels` (the same float32 operations as the numpy functions here):
+#: loading them costs ~0.5 s once per process (numba's import and cache), more than they save
+#: on a small image. Within such a render, batches of at least ``KERNEL_MIN_RAYS`` float32 rays
+#: take the kernels; smaller batches, float64 rays and meshes' own hit records take numpy.
+KERNEL_MIN_SAMPLES = 512 * 512
+KERNEL_MIN_RAYS = 1024
+
+
+def kernels_pay(samples: int) -> bool:
+    """Whether a render of ``samples`` samples runs the numba kernels (see ``KERNEL_MIN_SAMPLES``)."""
+    return samples >= KERNEL_MIN_SAMPLES
+
+
+def soa(a: np.ndarray) -> np.ndarray:
+    """An ``(N, 3)`` array (or a shared ``(3,)`` point) as the C-contiguous ``(3, N)`` (or ``(3, 1)``)
+    float32 memory the kernels read: free for the ``(3, N)``-memory views the renderer passes around."""
+    a = np.asarray(a, f32)
+    # Writeable too: numba compiles a read-only array (a broadcast) as another type.
+    return np.require(a.reshape(3, 1) if a.ndim == 1 else a.T, f32, ["C", "W"])
+
 
 def vec_outer(s: np.ndarray, c: np.ndarray) -> np.ndarray:
     """``s[:, None] * c`` for a constant 3-vector ``c``, in ``(3, N)`` memory."""
@@ -145,9 +166,16 @@ class _MeshPrep:
 
 
 class Geometry:
-    """The scene's shapes, prepared for ray casting (inverse matrices, normals)."""
+    """The scene's shapes, prepared for ray casting (inverse matrices, normals).
 
-    def __init__(self, scene: Scene) -> None:
+    ``kernels`` says whether large batches of rays go through the numba
+    kernels (:mod:`phongref.native.kernels`); by default, when the scene's
+    render is large enough for them to pay (:func:`kernels_pay`).
+    """
+
+    def __init__(self, scene: Scene, kernels: bool | None = None) -> None:
+        r = scene.render
+        self.kernels = kernels_pay(r.width * r.height * r.spp) if kernels is None else kernels
         names = list(scene.materials)
         self.objects: list[Object] = list(scene.objects)
         self.material = np.array([names.index(o.material) for o in self.objects], dtype=np.int32)
@@ -164,6 +192,24 @@ class Geometry:
                 self._prep.append(_MeshPrep.of(obj))
             else:  # pragma: no cover - the parser rejects other types
                 raise TypeError(f"unsupported object {obj!r}")
+        self._meshes = [i for i, obj in enumerate(self.objects) if isinstance(obj, MeshObject)]
+        self._any_sphere = any(isinstance(obj, Sphere) for obj in self.objects)
+        # The objects as the kernels read them (phongref.native.kernels): a kind and 12 float32 each.
+        self._kinds = np.full(len(self.objects), -1, np.int32)  # kernels.SKIP: a mesh (the BVH's)
+        self._params = np.zeros((len(self.objects), 12), f32)
+        self._normals = np.zeros((len(self.objects), 3), f32)
+        for i, obj in enumerate(self.objects):
+            if isinstance(obj, Sphere):
+                self._kinds[i] = 0  # kernels.SPHERE
+                self._params[i, :4] = [*self._prep[i][0], self._prep[i][1]]
+            elif isinstance(obj, Rectangle):
+                self._kinds[i] = 1  # kernels.RECTANGLE
+                self._params[i] = self._prep[i][0].astype(f32)[:3].ravel()
+                self._normals[i] = self._prep[i][1]
+
+    def use_kernels(self, n: int, *arrays: np.ndarray) -> bool:
+        """Whether a batch of ``n`` rays given by ``arrays`` goes through the kernels (float32, large)."""
+        return self.kernels and n >= KERNEL_MIN_RAYS and all(np.asarray(a).dtype == f32 for a in arrays)
 
     def tangents(self, obj: np.ndarray, p: np.ndarray, prim: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -216,12 +262,17 @@ class Geometry:
         t, x, y = intersect_rectangle(o, d, self._prep[i][0])
         return t, (x, y)
 
-    def nearest(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+    def nearest(self, o: np.ndarray, d: np.ndarray, want_xy: bool = True
+                ) -> tuple[np.ndarray, np.ndarray, dict]:
         """Distance and object index of each ray's nearest hit (``inf``, -1 on a miss).
 
-        Also returns each rectangle's local (x, y) arrays, for uv.
+        Also returns each rectangle's local (x, y) arrays, for uv (valid at
+        least where that rectangle is the nearest hit; ``want_xy=False`` lets
+        the kernels leave them out), and each mesh's ``(prim, b1, b2)``.
         """
         count = d.shape[0]
+        if self.use_kernels(count, o, d):
+            return self._nearest_kernel(o, d, want_xy)
         t = np.full(count, _NO_HIT, dtype=f32)
         which = np.full(count, -1, dtype=np.int32)
         local = {}
@@ -245,6 +296,8 @@ class Geometry:
             The buffer of those hits (compact: one entry per index). Normals
             and the rest are only computed for rays that hit.
         """
+        if not self._meshes and self.use_kernels(d.shape[0], o, d):
+            return self._trace_kernel(o, d, want_uv)
         t, which, local = self.nearest(o, d)
         count = t.shape[0]
         idx = np.flatnonzero(which >= 0)
@@ -298,6 +351,50 @@ class Geometry:
         return idx, Hits(t=t, p=p, ng=n, ns=ns, front=front, v=-d, material=self.material[which], obj=which,
                          prim=prim, bary=bary, uv=uv)
 
+    def _nearest_kernel(self, o: np.ndarray, d: np.ndarray, want_xy: bool
+                        ) -> tuple[np.ndarray, np.ndarray, dict]:
+        """:meth:`nearest` through :func:`~phongref.native.kernels.nearest_analytic` (meshes through
+        their BVH)."""
+        from phongref.native import kernels
+
+        count = d.shape[0]
+        t = np.full(count, _NO_HIT, dtype=f32)
+        which = np.full(count, -1, dtype=np.int32)
+        xy = np.zeros((2, count if want_xy else 0), f32)
+        kernels.nearest_analytic(soa(o), soa(d), self._kinds, self._params, t, which, xy)
+        local = {i: (xy[0], xy[1]) for i, obj in enumerate(self.objects)
+                 if want_xy and isinstance(obj, Rectangle)}
+        for i in self._meshes:
+            ti, local[i] = self._intersect(i, o, d)
+            # Object order decides ties, as in the loop of the numpy version.
+            take = (ti < t) | ((ti == t) & (i < which))
+            np.putmask(which, take, i)
+            np.putmask(t, take, ti)
+        return t, which, local
+
+    def _trace_kernel(self, o: np.ndarray, d: np.ndarray, want_uv: bool) -> tuple[np.ndarray, Hits]:
+        """:meth:`trace` of a scene without meshes through :func:`~phongref.native.kernels.analytic_hits`."""
+        from phongref.native import kernels
+
+        t, which, local = self._nearest_kernel(o, d, want_uv)
+        idx = np.flatnonzero(which >= 0)
+        p, n, v, facing, front, t, which, material = kernels.analytic_hits(
+            soa(o), soa(d), t, which, idx, self._kinds, self._params, self._normals, self._any_sphere,
+            self.material)
+        p, n = p.T, n.T
+        uv = None
+        if want_uv:
+            uv = np.zeros((idx.size, 2), dtype=f32)
+            for i in range(len(self.objects)):
+                sel = which == i
+                if sel.any():
+                    xy = local.get(i)
+                    uv[sel] = self._uv(i, p[sel], None if xy is None else (xy[0][idx][sel], xy[1][idx][sel]),
+                                       None, None)
+        hits = Hits(t=t, p=p, ng=n, ns=n, front=front, v=v.T, material=material, obj=which,
+                    prim=np.full(idx.size, -1, dtype=np.int32), bary=None, uv=uv)
+        return idx, hits.know_n(facing.T)
+
     def _uv(self, i: int, p: np.ndarray, xy, prim: np.ndarray, bary: np.ndarray | None) -> np.ndarray:
         obj = self.objects[i]
         if isinstance(obj, MeshObject):
@@ -328,7 +425,22 @@ class Geometry:
         against it. A mesh is not convex:
         its shadow rays are traced against it too (any hit, through its BVH).
         """
-        blocked = np.zeros(np.broadcast_shapes(o.shape, d.shape)[:-1], dtype=bool)
+        shape = np.broadcast_shapes(o.shape, d.shape)[:-1]
+        kernel_t_max = _kernel_t_max(t_max, shape)
+        if kernel_t_max is not None and len(shape) == 1 and self.use_kernels(shape[0], o, d):
+            from phongref.native import kernels
+
+            blocked = np.zeros(shape, dtype=bool)
+            for i in self._meshes:
+                blocked |= self._intersect(i, o, d, t_max, any_hit=True)[0] < _NO_HIT
+            own = np.zeros(0, np.int32) if start is None else np.asarray(start, np.int32)
+            # One ray per column: a shared origin or t_max is spread out (the kernel's loop then vectorises).
+            o, d = (a if a.shape[:-1] == shape else np.broadcast_to(a, (*shape, 3)) for a in (o, d))
+            t_full = np.broadcast_to(kernel_t_max, shape) if kernel_t_max.shape != shape else kernel_t_max
+            kernels.occluded_analytic(soa(o), soa(d), np.require(t_full, f32, ["C", "W"]), own, self._kinds,
+                                      self._params, blocked)
+            return blocked
+        blocked = np.zeros(shape, dtype=bool)
         for i, obj in enumerate(self.objects):
             if isinstance(obj, MeshObject):
                 blocked |= self._intersect(i, o, d, t_max, any_hit=True)[0] < _NO_HIT
@@ -344,3 +456,17 @@ class Geometry:
                     continue
             blocked |= self._intersect(i, o, d)[0] < t_max
         return blocked
+
+
+def _kernel_t_max(t_max, shape: tuple[int, ...]) -> np.ndarray | None:
+    """``t_max`` as the kernels take it (float32 ``(N,)`` or ``(1,)``), or None where comparing in
+    float32 would change the numpy version's comparison (a float64 array or numpy float64 scalar)."""
+    # (np.float64 is a float subclass, but a strong scalar: hence type(), not isinstance.)
+    if type(t_max) in (bool, int, float) or isinstance(t_max, np.float32) \
+            or (isinstance(t_max, np.ndarray) and t_max.dtype == f32):
+        # A Python number is a weak scalar: numpy compares float32 distances to it in float32.
+        a = np.asarray(t_max, f32)
+        if a.ndim == 0:
+            return a.reshape(1)
+        return a if a.shape == shape else None
+    return None

@@ -6,7 +6,7 @@ import numpy as np
 import png
 import pytest
 
-from phongref import SceneError, parse_scene
+from phongref import SceneError, parse_scene, setups
 from phongref.compare import compare_samples
 from phongref.mitsuba.render import render_mitsuba_samples
 from phongref.native import render_samples
@@ -273,3 +273,22 @@ def test_a_bumped_mesh_uses_its_triangles_uv_tangents():
         Fv = 0.05 * 2 * math.pi * math.sin(4 * math.pi * u) * math.cos(2 * math.pi * v)
         worst = max(worst, float(np.abs(out.ns[i] - blinn(n, Pu, Pv, Fu, Fv)).max()))
     assert worst < 2e-6
+
+
+def test_a_spheres_v_is_accurate_next_to_its_poles():
+    # arccos(q_z) rounds to 0 within ~3e-4 rad of a pole in float32; v = θ/π must not.
+    from phongref.native.shapes import unit_angle_z
+
+    eps = np.array([1e-6, 6.4e-4, 1e-2, 0.5])
+    q = np.stack([np.sin(eps), np.zeros_like(eps), np.cos(eps)], axis=1).astype(np.float32)
+    np.testing.assert_allclose(unit_angle_z(q), eps, rtol=1e-6)
+    south = q * np.array([1, 1, -1], np.float32)
+    np.testing.assert_allclose(unit_angle_z(south), np.pi - eps, rtol=1e-6)
+
+
+def test_a_bumped_sphere_agrees_at_a_sample_next_to_its_pole():
+    # Found by a hostile pass: at 97x61x9 one sample 6.4e-4 rad from bump_sine's +z pole was lit
+    # natively (v = 0 from arccos) and not in Mitsuba (v = 2.05e-4), 0.19 of the maximum apart.
+    s = setups.load("bump_sine").with_render(width=97, height=61, spp=9)
+    c = compare_samples("bump_sine", render_samples(s), render_mitsuba_samples(s), scene=s)
+    assert c.passed, [x.describe() for x in c.failures]

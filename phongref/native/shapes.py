@@ -22,7 +22,8 @@ from phongref.models import dot
 from phongref.native.hits import Hits
 from phongref.scene import MeshObject, Object, Rectangle, Scene, Sphere
 
-__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "vec_outer", "vec_take",
+__all__ = ["Hits", "Geometry", "intersect_sphere", "intersect_rectangle", "unit_angle_z", "vec_outer",
+           "vec_take",
            "uv_tangents"]
 
 _NO_HIT = np.float32(np.inf)
@@ -82,6 +83,22 @@ def intersect_sphere(o: np.ndarray, d: np.ndarray, center: np.ndarray, radius: f
     near, far = np.minimum(t0, q), np.maximum(t0, q)
     t = np.where(near > 0, near, far)
     return np.where((disc >= 0) & (t > 0), t, _NO_HIT).astype(f32, copy=False)
+
+
+def unit_angle_z(q: np.ndarray) -> np.ndarray:
+    """The angle θ between unit vectors ``q`` ``(N, 3)`` and +z, accurate near both poles.
+
+    ``arccos(q_z)`` loses everything near q_z = ±1 (a float32 q_z rounds to 1
+    within ~3e-4 rad of the pole); ``2·asin(|q − z|/2)`` does not. Mitsuba's
+    ``unit_angle_z``, which its sphere's ``v = θ/π`` uses: found where a
+    sample 6.4e-4 rad from a bumped sphere's pole got v = 0 natively and
+    2.05e-4 in Mitsuba, and the bump's normal differed enough to flip the light.
+    """
+    q = np.asarray(q, np.float64)
+    up = np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + (q[:, 2] - 1) ** 2)
+    down = np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + (q[:, 2] + 1) ** 2)
+    return np.where(q[:, 2] >= 0, 2 * np.arcsin(np.minimum(up / 2, 1)),
+                    np.pi - 2 * np.arcsin(np.minimum(down / 2, 1)))
 
 
 def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray
@@ -407,7 +424,7 @@ class Geometry:
             # Mitsuba's sphere: u = φ/2π, v = θ/π with θ measured from +z.
             phi = np.arctan2(q[:, 1], q[:, 0])
             u = np.where(phi < 0, phi + 2 * np.pi, phi) / (2 * np.pi)
-            v = np.arccos(np.clip(q[:, 2], -1, 1)) / np.pi
+            v = unit_angle_z(q) / np.pi
         else:
             # Mitsuba's rectangle: uv = ((x + 1)/2, (y + 1)/2) in local coordinates.
             u, v = (xy[0] + 1) / 2, (xy[1] + 1) / 2

@@ -10,6 +10,7 @@ output is lost and no stale term of an earlier scene stays beside new ones.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -89,8 +90,6 @@ def write_terms_folder(out: Path, image: np.ndarray, terms: dict[str, np.ndarray
 
 
 def _umask() -> int:
-    import os
-
     mask = os.umask(0)
     os.umask(mask)
     return mask

@@ -294,6 +294,17 @@ def edge_flip_threshold(samples: int, whitted: bool = False) -> Threshold:
     return Threshold("edge_flips", "<=", allowed, why.format(share=share, samples=samples))
 
 
+def _with_overrides(overrides: dict[str, tuple[float, str]], why: str) -> list[Threshold]:
+    """:data:`DEFAULTS` with ``overrides`` (metric → value, reason) applied, each saying ``why``."""
+    out = []
+    for metric, t in DEFAULTS.items():
+        if metric in overrides:
+            value, reason = overrides[metric]
+            t = Threshold(metric, t.op, value, f"{reason} ({why}; default {format_number(t.value)})")
+        out.append(t)
+    return out
+
+
 def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Threshold]:
     """The thresholds of a named comparison: defaults with its overrides.
 
@@ -336,12 +347,7 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
         # The same differences put pixels over idiff's fixed 1e-5 fail level; max_rel bounds them.
         overrides["fail_percent"] = (100.0, f"a bitmap of {rate:g} texels per unit of uv puts float32 uv "
                                             "differences over the 1e-5 fail level; max_rel bounds them")
-    out = []
-    for metric, t in DEFAULTS.items():
-        if metric in overrides:
-            value, reason = overrides[metric]
-            t = Threshold(metric, t.op, value, f"{reason} (override; default {format_number(t.value)})")
-        out.append(t)
+    out = _with_overrides(overrides, "override")
     if samples is not None:
         whitted = "whitted" in scene_traits(scene) if scene is not None else False
         out.append(edge_flip_threshold(samples, whitted))
@@ -460,12 +466,7 @@ def povray_thresholds(peak: float, samples: int) -> list[Threshold]:
                             "FLIP raises small colour differences to a power below 1, so flat regions count "
                             "most)"),
     }
-    out = []
-    for metric, t in DEFAULTS.items():
-        if metric in overrides:
-            value, reason = overrides[metric]
-            t = Threshold(metric, t.op, value, f"{reason} (POV-Ray; default {format_number(t.value)})")
-        out.append(t)
+    out = _with_overrides(overrides, "POV-Ray")
     out.append(Threshold(
         "povray_edge_percent", "<=", POVRAY_EDGE_PERCENT,
         "share of samples (%) whose difference half-float rounding does not explain: POV-Ray gives no "

@@ -162,6 +162,15 @@ def _tiles(width: int, height: int, spp: int) -> list[tuple[slice, slice]]:
             for i in range(0, height, rows_per_tile) for j in range(0, width, cols_per_tile)]
 
 
+def _prepare(scene: Scene, raster: str | None
+             ) -> tuple[Geometry, ShadingTables, dict[int, np.ndarray], Rasterizer | None]:
+    """What every render of ``scene`` starts from: its geometry, shading tables, baked meshes
+    (flat and Gouraud) and, with ``raster``, the scanline rasterizer."""
+    geometry = Geometry(scene)
+    tables = ShadingTables.from_scene(scene)
+    return geometry, tables, bake_meshes(scene, tables, geometry), _rasterizer(scene, geometry, raster)
+
+
 def _rasterizer(scene: Scene, geometry: Geometry, raster: str | None) -> Rasterizer | None:
     if raster is None:
         return None
@@ -197,10 +206,7 @@ def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
                           f"a sample-by-sample native render of {r.width}×{r.height} at {r.spp} spp")
     _prepare_heap(r.width * r.height * r.spp)
     k = r.strata
-    geometry = Geometry(scene)
-    tables = ShadingTables.from_scene(scene)
-    baked = bake_meshes(scene, tables, geometry)
-    rasterizer = _rasterizer(scene, geometry, raster)
+    geometry, tables, baked, rasterizer = _prepare(scene, raster)
     n_labels = LABEL_LIGHTS + len(scene.lights)
     samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
     labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
@@ -244,11 +250,8 @@ def render_terms(scene: Scene, raster: str | None = None) -> dict[str, np.ndarra
                           f"the {len(names)} term images of {r.width}×{r.height} at {r.spp} spp")
     _prepare_heap(r.width * r.height * r.spp)
     k = r.strata
-    geometry = Geometry(scene)
-    tables = ShadingTables.from_scene(scene)
-    baked = bake_meshes(scene, tables, geometry)
+    geometry, tables, baked, rasterizer = _prepare(scene, raster)
     baked_terms = bake_meshes(scene, tables, geometry, terms=True) if baked else {}
-    rasterizer = _rasterizer(scene, geometry, raster)
     images = np.zeros((len(names), r.height, r.width, 3), dtype=f32)
     background = term_index(scene)["background"]
     for rows, cols in _tiles(r.width, r.height, r.spp):
@@ -301,10 +304,7 @@ def render(scene: Scene, *, threads: int | None = None,
     memory.require_memory(memory.native_render_bytes(r.width, r.height, r.spp, BAND_SAMPLES, threads),
                           f"a native render of {r.width}×{r.height} at {r.spp} spp")
     _prepare_heap(r.width * r.height * r.spp)
-    geometry = Geometry(scene)
-    tables = ShadingTables.from_scene(scene)
-    baked = bake_meshes(scene, tables, geometry)
-    rasterizer = _rasterizer(scene, geometry, raster)
+    geometry, tables, baked, rasterizer = _prepare(scene, raster)
     tiles = _tiles(r.width, r.height, r.spp)
     image = np.empty((r.height, r.width, 3), dtype=f32)
     threads = threads or min(os.cpu_count() or 1, 8)

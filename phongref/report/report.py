@@ -96,7 +96,7 @@ def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int, variant
         "native": f"{rel}-native.png", "mitsuba": f"{rel}-mitsuba.png", "diff": f"{rel}-diff.png",
         "ssim": f"{rel}-ssim.png", "flip": f"{rel}-flip.png",
         "diff_max": diff_max, "ssim_min": ssim_min,
-        "strip": term_strip(d, slug, f"{run_dir.name}/setups/", scene, variant,
+        "strip": term_strip(d, slug, f"{run_dir.name}/setups/", scene, c.native, variant,
                             c.flips.unsure if c.flips is not None else None),
     }
 

@@ -22,11 +22,12 @@ __all__ = ["term_strip"]
 OUTLINE_ABOVE = 1e-5
 
 
-def term_strip(directory: Path, slug: str, prefix: str, scene: Scene, variant: str | None = None,
-               unsure: np.ndarray | None = None) -> dict:
+def term_strip(directory: Path, slug: str, prefix: str, scene: Scene, native_image: np.ndarray,
+               variant: str | None = None, unsure: np.ndarray | None = None) -> dict:
     """Render ``scene``'s terms in both renderers, write their PNGs, and describe the strip.
 
-    Files go to ``directory/{slug}-term-{name}-{native,mitsuba}.png``, linked
+    ``native_image`` is the row's native render, which the native terms must
+    sum to. Files go to ``directory/{slug}-term-{name}-{native,mitsuba}.png``, linked
     from the page as ``prefix`` + the file name. Terms that are zero in both
     renderers are listed by name, not drawn. Returns ``terms`` (name,
     caption, the two images, ``diff``: max |native − Mitsuba| over the
@@ -38,7 +39,7 @@ def term_strip(directory: Path, slug: str, prefix: str, scene: Scene, variant: s
     render, ``sum_native`` and ``sum_mitsuba``.
     """
     from phongref.mitsuba.render import render_mitsuba_terms
-    from phongref.native import render, render_terms
+    from phongref.native import render_terms
 
     native = render_terms(scene)
     image, other = render_mitsuba_terms(scene, variant)
@@ -61,7 +62,7 @@ def term_strip(directory: Path, slug: str, prefix: str, scene: Scene, variant: s
                       "diff": float(diff.max()) / peak if diff.size else 0.0})
     worst = max(drawn, key=lambda t: t["diff"]) if drawn else None
     worst = worst["name"] if worst is not None and worst["diff"] > OUTLINE_ABOVE else None
-    own = render(scene)
+    own = native_image
     return {"terms": drawn, "zero": zero, "worst": worst,
             "sum_native": float(np.abs(sum_terms(native) - own).max()) / max(float(own.max()), 1e-30),
             "sum_mitsuba": float(np.abs(sum_terms(other) - image).max()) / peak}

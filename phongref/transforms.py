@@ -7,13 +7,15 @@ from typing import Any
 
 import numpy as np
 
+from phongref.linalg import matmul, norm
+
 __all__ = ["look_at", "scale", "rotate", "translate", "compose", "normalize"]
 
 
 def normalize(v: np.ndarray) -> np.ndarray:
     """``v / |v|`` along the last axis."""
     v = np.asarray(v, dtype=np.float64)
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / norm(v)[..., None]
 
 
 def look_at(origin: Sequence[float], target: Sequence[float], up: Sequence[float]) -> np.ndarray:
@@ -74,5 +76,5 @@ def compose(steps: Iterable[tuple[str, Any]]) -> np.ndarray:
             step = translate(value)
         else:  # pragma: no cover - the parser only produces the three kinds
             raise ValueError(f"unknown transform step {kind!r}")
-        m = step @ m
+        m = matmul(step, m)
     return m

@@ -38,6 +38,7 @@ import numpy as np
 
 from phongref import models
 from phongref.errors import PhongrefError
+from phongref.linalg import norm
 
 __all__ = ["BakeError", "BakeWarning", "BakeResult", "bake_normal_map", "uv_coverage",
            "write_normal_map", "MAX_BAKE_SIZE"]
@@ -149,7 +150,7 @@ def uv_coverage(uvs: np.ndarray, faces: np.ndarray, width: int, height: int
 
 
 def _extent(vertices: np.ndarray) -> float:
-    return float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    return float(norm(vertices.max(axis=0).astype(np.float64) - vertices.min(axis=0)))
 
 
 def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int] = 1024,

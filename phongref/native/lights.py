@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from phongref import models
+from phongref.linalg import norm
 from phongref.models import dot
 from phongref.native.shapes import Geometry, soa, vec_outer
 from phongref.scene import DirectionalLight, PointLight
@@ -40,7 +41,7 @@ def light_vectors(light: DirectionalLight | PointLight, P: np.ndarray, N: np.nda
     """
     directional = isinstance(light, DirectionalLight)
     if directional:
-        L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+        L = -np.asarray(light.direction, f32) / f32(norm(np.asarray(light.direction, float)))
     if geometry is not None and geometry.use_kernels(P.shape[0], P, N, V):
         from phongref.native import kernels
 
@@ -84,7 +85,7 @@ def shadowed(geometry: Geometry, origin: np.ndarray, light: DirectionalLight | P
     grazing edges) and stops ``ShadowEpsilon`` short of it.
     """
     if isinstance(light, DirectionalLight):
-        L = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+        L = -np.asarray(light.direction, f32) / f32(norm(np.asarray(light.direction, float)))
         return geometry.occluded(origin, vec_outer(np.ones(origin.shape[0], f32), L), _INF, start)
     to_light = np.asarray(light.position, f32) - origin
     dist = np.sqrt(dot(to_light, to_light))
@@ -105,7 +106,7 @@ def light_blocked(geometry: Geometry, P: np.ndarray, ng: np.ndarray, L: np.ndarr
     from phongref.native.kernels import shadow_rays
 
     if isinstance(light, DirectionalLight):
-        towards = -np.asarray(light.direction, f32) / f32(np.linalg.norm(light.direction))
+        towards = -np.asarray(light.direction, f32) / f32(norm(np.asarray(light.direction, float)))
         point = False
     else:
         towards = np.asarray(light.position, f32)

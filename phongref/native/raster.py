@@ -42,6 +42,7 @@ from numba import njit
 
 from phongref import models
 from phongref.errors import PhongrefError
+from phongref.linalg import matmul
 from phongref.models import dot
 from phongref.native.bvh import exact_hits
 from phongref.native.hits import Hits
@@ -70,11 +71,11 @@ def project(scene: Scene, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     to_world = cam.to_world()
     left, up, forward, eye = to_world[:3, 0], to_world[:3, 1], to_world[:3, 2], to_world[:3, 3]
     q = np.asarray(points, np.float64) - eye
-    z = q @ forward
+    z = matmul(q, forward)
     tan_half = math.tan(math.radians(cam.fov) / 2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        X = (1 - (q @ left) / (z * tan_half)) / 2 * (r.width * k)
-        Y = (1 - (q @ up) / (z * tan_half * r.height / r.width)) / 2 * (r.height * k)
+        X = (1 - matmul(q, left) / (z * tan_half)) / 2 * (r.width * k)
+        Y = (1 - matmul(q, up) / (z * tan_half * r.height / r.width)) / 2 * (r.height * k)
         return X, Y, 1 / z
 
 
@@ -272,7 +273,7 @@ class Rasterizer:
             ng[rows] = mesh.face_normals[tri]
             if screen:
                 # The depth interpolated in screen space; the point on the sample's ray at that depth.
-                t[rows] = (1.0 / iz[rows]) / (d[rows].astype(np.float64) @ self.forward)
+                t[rows] = (1.0 / iz[rows]) / matmul(d[rows].astype(np.float64), self.forward)
                 w = weights[rows].astype(f32)
                 n = (mesh.normals[corners[rows]] * w[..., None]).sum(axis=1)
                 ns[rows] = n / np.sqrt(dot(n, n))[:, None]
@@ -338,7 +339,7 @@ def _convex_polygons(obj: MeshObject) -> np.ndarray | None:
     for p in np.flatnonzero(np.diff(offsets) > 3):
         c = v[corners[offsets[p]:offsets[p + 1]]]
         e = np.roll(c, -1, axis=0) - c
-        turn = np.cross(e, np.roll(e, -1, axis=0)) @ normal[p]
+        turn = matmul(np.cross(e, np.roll(e, -1, axis=0)), normal[p])
         bad[p] = (turn <= 0).any()
     if not bad.any():
         return ids

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from phongref import models
+from phongref.linalg import inverse, norm, transform_vectors
 from phongref.models import dot
 from phongref.native.hits import Hits
 from phongref.scene import MeshObject, Object, Rectangle, Scene, Sphere
@@ -201,10 +202,10 @@ class Geometry:
             if isinstance(obj, Sphere):
                 self._prep.append((np.asarray(obj.center, f32), f32(obj.radius)))
             elif isinstance(obj, Rectangle):
-                to_local = np.linalg.inv(obj.matrix())
+                to_local = inverse(obj.matrix())
                 # Normals transform with the inverse transpose.
-                n = to_local[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-                self._prep.append((to_local, (n / np.linalg.norm(n)).astype(f32)))
+                n = to_local[2, :3].copy()
+                self._prep.append((to_local, (n / norm(n)).astype(f32)))
             elif isinstance(obj, MeshObject):
                 self._prep.append(_MeshPrep.of(obj))
             else:  # pragma: no cover - the parser rejects other types
@@ -252,8 +253,8 @@ class Geometry:
                                                        axis=1)
             elif isinstance(o, Rectangle):
                 m = o.matrix()[:3, :3]
-                Pu[rows] = m @ np.array([2.0, 0.0, 0.0])
-                Pv[rows] = m @ np.array([0.0, 2.0, 0.0])
+                Pu[rows] = transform_vectors(m, np.array([2.0, 0.0, 0.0]))
+                Pv[rows] = transform_vectors(m, np.array([0.0, 2.0, 0.0]))
             else:
                 du, dv = self._prep[int(i)].face_tangents
                 Pu[rows], Pv[rows] = du[prim[rows]], dv[prim[rows]]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from phongref.linalg import matmul
 from phongref.scene import Bitmap, Checkerboard, Texture
 
 __all__ = ["LUMINANCE", "evaluate", "evaluate_scalar", "height_gradient", "texel_cell"]
@@ -80,7 +81,7 @@ def evaluate(tex: Texture, uv: np.ndarray) -> np.ndarray:
 
 def evaluate_scalar(tex: Texture, uv: np.ndarray) -> np.ndarray:
     """A scalar coefficient from a texture: the luminance of its RGB (Mitsuba's weights), ``(N,)``."""
-    return (evaluate(tex, uv).astype(np.float64) @ LUMINANCE).astype(f32)
+    return matmul(evaluate(tex, uv).astype(np.float64), LUMINANCE).astype(f32)
 
 
 def height_gradient(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
@@ -92,7 +93,7 @@ def height_gradient(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
     if tex.filter == "nearest":
         return np.zeros((uv.shape[0], 2))
     h, w = tex.data.shape[:2]
-    lum = tex.data.astype(np.float64) @ LUMINANCE
+    lum = matmul(tex.data.astype(np.float64), LUMINANCE)
     x0, y0, fx, fy = _cell(tex, *_scaled_uv(tex, uv))
     xa, xb, ya, yb = _corners(tex, x0, y0)
     a, b, c, d = lum[ya, xa], lum[ya, xb], lum[yb, xa], lum[yb, xb]

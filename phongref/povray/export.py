@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from phongref.errors import SceneError
+from phongref.linalg import norm, solve2, transform_points
 from phongref.scene import (
     Bitmap,
     Checkerboard,
@@ -104,21 +105,25 @@ def _grey(c: Sequence[float]) -> float | None:
 # --------------------------------------------------------------------------- distances
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sum(a * b))
+
+
 def _point_parallelogram_distance(p: np.ndarray, origin: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> float:
     """Distance from ``p`` to the parallelogram ``origin + s·e1 + t·e2``, s, t in [0, 1]."""
     n = np.cross(e1, e2)
-    n = n / np.linalg.norm(n)
+    n = n / norm(n)
     # The foot of p on the plane, in (s, t) coordinates.
-    gram = np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]])
-    s, t = np.linalg.solve(gram, [e1 @ (p - origin), e2 @ (p - origin)])
+    gram = np.array([[_dot(e1, e1), _dot(e1, e2)], [_dot(e1, e2), _dot(e2, e2)]])
+    s, t = solve2(gram, [_dot(e1, p - origin), _dot(e2, p - origin)])
     if 0 <= s <= 1 and 0 <= t <= 1:
-        return abs(float(n @ (p - origin)))
+        return abs(_dot(n, p - origin))
     corners = [origin, origin + e1, origin + e1 + e2, origin + e2]
     best = math.inf
     for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
         ab = b - a
-        u = float(np.clip((p - a) @ ab / (ab @ ab), 0, 1))
-        best = min(best, float(np.linalg.norm(p - (a + u * ab))))
+        u = float(np.clip(_dot(p - a, ab) / _dot(ab, ab), 0, 1))
+        best = min(best, float(norm(p - (a + u * ab))))
     return best
 
 
@@ -131,15 +136,15 @@ def nearest_surface(scene: Scene, position: Sequence[float]) -> float:
     best = math.inf
     for obj in scene.objects:
         if isinstance(obj, Sphere):
-            d = float(np.linalg.norm(p - np.asarray(obj.center))) - obj.radius
+            d = float(norm(p - np.asarray(obj.center))) - obj.radius
         elif isinstance(obj, Rectangle):
             m = obj.matrix()
-            origin = (m @ [-1.0, -1.0, 0.0, 1.0])[:3]
+            origin = transform_points(m, np.array([-1.0, -1.0, 0.0]))
             d = _point_parallelogram_distance(p, origin, m[:3, 0] * 2, m[:3, 1] * 2)
         else:
             v = obj.vertices.astype(np.float64)
             lo, hi = v.min(axis=0), v.max(axis=0)
-            d = float(np.linalg.norm(np.maximum(np.maximum(lo - p, 0), p - hi)))
+            d = float(norm(np.maximum(np.maximum(lo - p, 0), p - hi)))
         best = min(best, max(d, 0.0))
     return best
 
@@ -380,7 +385,8 @@ def _matrix(a: np.ndarray, t: np.ndarray) -> str:
     return "matrix <" + ", ".join(_num(v) for v in values) + ">"
 
 
-_FLIP = np.diag([1.0, 1.0, -1.0])
+#: POV-Ray is left-handed: z negated (the factors of a vector's components).
+_FLIP_AXES = np.array([1.0, 1.0, -1.0])
 
 
 def _sphere(scene: Scene, obj: Sphere) -> str:
@@ -390,7 +396,7 @@ def _sphere(scene: Scene, obj: Sphere) -> str:
     # POV's sphere uv: u = atan2(Z, X)/2π, v = ½ + asin(Y)/π in its own frame; Mitsuba's: u = atan2(y, x)/2π,
     # v = acos(z)/π. So the POV frame is (X, Y, Z) = (x, −z, y), which in POV's world (x, y, −z) is
     # the map (X, Y, Z) ↦ (X, Z, Y).
-    a = _FLIP @ np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
+    a = _FLIP_AXES[:, None] * np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
     return (f"sphere {{ <0, 0, 0>, {_num(obj.radius)} {_object_texture(scene, obj, 'uv')} "
             f"{_matrix(a, np.array(_pov(obj.center)))}")
 
@@ -401,7 +407,7 @@ def _rectangle(scene: Scene, obj: Rectangle) -> str:
     m = obj.matrix()
     corners = "<-1, -1, 0>, <1, -1, 0>, <1, 1, 0>, <-1, 1, 0>, <-1, -1, 0>"
     return (f"polygon {{ 5, {corners} {_object_texture(scene, obj, 'solid')} "
-            f"{_matrix(_FLIP @ m[:3, :3], _FLIP @ m[:3, 3])}")
+            f"{_matrix(_FLIP_AXES[:, None] * m[:3, :3], _FLIP_AXES * m[:3, 3])}")
 
 
 def _rows(values: np.ndarray, fmt) -> str:
@@ -409,11 +415,11 @@ def _rows(values: np.ndarray, fmt) -> str:
 
 
 def _mesh(scene: Scene, obj: MeshObject) -> str:
-    v = obj.vertices.astype(np.float64) @ _FLIP
+    v = obj.vertices.astype(np.float64) * _FLIP_AXES
     parts = [f"mesh2 {{\n  vertex_vectors {{ {len(v)},\n    {_rows(v, _vec)} }}"]
     if obj.shading == "phong":
         # Smooth triangles: POV interpolates the vertex normals barycentrically and normalises.
-        n = obj.normals.astype(np.float64) @ _FLIP
+        n = obj.normals.astype(np.float64) * _FLIP_AXES
         parts.append(f"  normal_vectors {{ {len(n)},\n    {_rows(n, _vec)} }}")
     textured = bool(scene.materials[obj.material].textures)
     if textured:
@@ -444,20 +450,20 @@ def _extent(scene: Scene) -> float:
     size = 1.0
     for obj in scene.objects:
         if isinstance(obj, Sphere):
-            size = max(size, float(np.linalg.norm(obj.center)) + obj.radius)
+            size = max(size, float(norm(np.asarray(obj.center, float))) + obj.radius)
         elif isinstance(obj, Rectangle):
             m = obj.matrix()
-            corners = [(m @ [x, y, 0, 1])[:3] for x in (-1, 1) for y in (-1, 1)]
-            size = max(size, *(float(np.linalg.norm(c)) for c in corners))
+            corners = [transform_points(m, np.array([x, y, 0.0])) for x in (-1, 1) for y in (-1, 1)]
+            size = max(size, *(float(norm(c)) for c in corners))
         else:
             size = max(size, float(np.abs(obj.vertices).max()) * math.sqrt(3))
-    return max([size] + [float(np.linalg.norm(p)) for p in points])
+    return max([size] + [float(norm(np.asarray(p, float))) for p in points])
 
 
 def _light(scene: Scene, index: int, light) -> str:
     if isinstance(light, DirectionalLight):
         d = np.asarray(_pov(light.direction))
-        d = d / np.linalg.norm(d)
+        d = d / norm(d)
         # A parallel light's shadow rays end at the plane through its location: put it far upstream.
         where = -d * PARALLEL_DISTANCE * _extent(scene)
         return (f"light_source {{ {_vec(where)} color rgb {_vec(light.intensity)} parallel "

@@ -24,6 +24,7 @@ import numpy as np
 
 from phongref import setups
 from phongref.image import pyplot, save_figure, write_png
+from phongref.linalg import norm, transform_vectors
 from phongref.scene import PointLight, Scene, Sphere
 from phongref.transforms import rotate
 
@@ -160,7 +161,7 @@ HIGHLIGHT_FRAMES = (0.0, 8.0, 16.0, 24.0, 32.0, 40.0, 48.0)
 def _light_at(scene: Scene, angle: float) -> Scene:
     """``scene`` with its point light turned by ``angle`` degrees about the y axis."""
     light = scene.lights[0]
-    turned = rotate((0.0, 1.0, 0.0), angle)[:3, :3] @ np.asarray(light.position, float)
+    turned = transform_vectors(rotate((0.0, 1.0, 0.0), angle), np.asarray(light.position, float))
     moved = dataclasses.replace(light, position=tuple(map(float, turned)))
     return dataclasses.replace(scene, lights=(moved,))
 
@@ -225,7 +226,7 @@ def silhouette() -> Demo:
     r = base.render
     k = r.strata
     radius = 1.2
-    dist = float(np.linalg.norm(np.asarray(base.camera.origin)))
+    dist = float(norm(np.asarray(base.camera.origin, float)))
     # The analytic outline: a circle on the film, of angular radius asin(radius/dist) about the axis.
     half = math.tan(math.radians(base.camera.fov) / 2)
     outline = math.tan(math.asin(radius / dist)) / half * (r.width * k) / 2  # in samples
@@ -274,8 +275,9 @@ def _tessellated(base: Scene, rings: int, segments: int) -> Scene:
 
     mesh = meshes.uv_sphere(rings, segments, 1.2)
     rx = rotate((1.0, 0.0, 0.0), -90.0)[:3, :3]
-    return _mesh(base, vertices=(mesh.vertices.astype(float) @ rx.T).astype(np.float32), faces=mesh.faces,
-                 normals=(mesh.normals.astype(float) @ rx.T).astype(np.float32), uvs=mesh.uvs,
+    vertices = transform_vectors(rx, mesh.vertices.astype(float)).astype(np.float32)
+    normals = transform_vectors(rx, mesh.normals.astype(float)).astype(np.float32)
+    return _mesh(base, vertices=vertices, faces=mesh.faces, normals=normals, uvs=mesh.uvs,
                  polygons=mesh.polygons, source=mesh.source)
 
 
@@ -326,10 +328,11 @@ def _turned(scene: Scene, angle: float, quads: bool) -> Scene:
     m = rotate((0.0, 0.0, 1.0), angle)[:3, :3]
     obj = scene.objects[0]
     light = scene.lights[0]
-    obj = dataclasses.replace(obj, vertices=(obj.vertices.astype(float) @ m.T).astype(np.float32),
-                              normals=(obj.normals.astype(float) @ m.T).astype(np.float32),
+    turned = transform_vectors(m, obj.vertices.astype(float)).astype(np.float32)
+    obj = dataclasses.replace(obj, vertices=turned,
+                              normals=transform_vectors(m, obj.normals.astype(float)).astype(np.float32),
                               polygons=obj.polygons if quads else None)
-    pos = tuple(map(float, m @ np.asarray(light.position, float)))
+    pos = tuple(map(float, transform_vectors(m, np.asarray(light.position, float))))
     assert isinstance(light, PointLight)
     return dataclasses.replace(scene, objects=(obj,), lights=(dataclasses.replace(light, position=pos),))
 

@@ -994,10 +994,10 @@ def _icosahedron() -> tuple[np.ndarray, np.ndarray]:
     for i in range(12):  # the faces are the triples of mutually adjacent vertices (edge length 2)
         for j in range(i + 1, 12):
             for k in range(j + 1, 12):
-                d = [np.linalg.norm(p[x] - p[y]) for x, y in ((i, j), (j, k), (i, k))]
+                d = [math.dist(p[x], p[y]) for x, y in ((i, j), (j, k), (i, k))]
                 if np.allclose(d, 2.0):
                     n = np.cross(p[j] - p[i], p[k] - p[i])
-                    faces.append((i, j, k) if n @ (p[i] + p[j] + p[k]) > 0 else (i, k, j))
+                    faces.append((i, j, k) if float(np.sum(n * (p[i] + p[j] + p[k]))) > 0 else (i, k, j))
     return _unit(p), np.array(faces, dtype=np.int64)
 
 

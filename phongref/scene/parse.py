@@ -23,6 +23,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from phongref.errors import PhongrefError, SceneError, SceneWarning
+from phongref.linalg import det3, inverse, norm, transform_points, transform_vectors
 from phongref.scene.model import (
     LOBES,
     MAX_ATTENUATION,
@@ -255,13 +256,13 @@ def _parse_camera(t: _Table) -> Camera:
     )
     t.finish()
     view = np.subtract(cam.target, cam.origin)
-    if np.linalg.norm(view) == 0.0:
+    if norm(view) == 0.0:
         raise t.error("target", "must differ from camera.origin (zero-length view direction)")
-    if np.linalg.norm(view) < MIN_LENGTH:
+    if norm(view) < MIN_LENGTH:
         raise t.error("target", f"must be at least {MIN_LENGTH:g} from camera.origin, "
-                      f"got {np.linalg.norm(view):g}")
-    cross = np.cross(view / np.linalg.norm(view), np.asarray(cam.up) / np.linalg.norm(cam.up))
-    if np.linalg.norm(cross) < 1e-6:
+                      f"got {norm(view):g}")
+    cross = np.cross(view / norm(view), np.asarray(cam.up) / norm(np.asarray(cam.up)))
+    if norm(cross) < 1e-6:
         raise t.error("up", "must not be parallel to the view direction (target - origin)")
     return cam
 
@@ -573,7 +574,7 @@ def _parse_transform(t: _Table) -> list[tuple[str, Any]]:
         elif kind == "rotate":
             axis = np.asarray(step.vector("rotate", nonzero=True), dtype=np.float64)
             # A unit axis: Mitsuba's rotate() does not normalise the one it is given.
-            unit = tuple(float(a) for a in axis / np.linalg.norm(axis))
+            unit = tuple(float(a) for a in axis / norm(axis))
             steps.append(("rotate", (unit, step.number("angle", minimum=-MAX_COORD, maximum=MAX_COORD))))
         else:
             steps.append(("translate", step.vector("translate")))
@@ -656,10 +657,10 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
             raise t.error("displace", exc.problem) from None
     steps = _parse_transform(t)
     matrix = np.asarray(compose(steps), dtype=np.float64)
-    vertices = mesh.vertices.astype(np.float64) @ matrix[:3, :3].T + matrix[:3, 3]
+    vertices = transform_points(matrix, mesh.vertices.astype(np.float64))
     # Normals move with the inverse transpose, then are made unit again.
-    normals = mesh.normals.astype(np.float64) @ np.linalg.inv(matrix[:3, :3])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = transform_vectors(inverse(matrix[:3, :3]).T, mesh.normals.astype(np.float64))
+    normals /= norm(normals)[:, None]
     if np.abs(vertices).max() > MAX_COORD:
         if np.abs(mesh.vertices).max() > MAX_COORD:  # the mesh itself, before any transform
             raise t.error("file" if has_file else "generate",
@@ -727,7 +728,7 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
                                  f"material {obj.material!r} is {what}, but the mesh {obj.source} has no uvs "
                                  f"(its tangent frame comes from them)")
         if (mat.perturbed and isinstance(obj, Rectangle)
-                and np.linalg.det(obj.matrix()[:3, :3]) < 0):
+                and det3(obj.matrix()[:3, :3]) < 0):
             raise SceneError(source, f"objects[{i}].transform",
                              f"mirrors the rectangle, and material {obj.material!r} is {what}: "
                              f"Mitsuba's perturbed frame on a mirrored rectangle faces away (it is left "

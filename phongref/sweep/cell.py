@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from phongref.errors import PhongrefError
+from phongref.linalg import matmul
 from phongref.sweep.params import Number
 
 __all__ = ["CellTask", "render_cell", "read_cell", "cells_dir", "CELL_FILE", "TMP_PREFIX", "luminance"]
@@ -73,7 +74,7 @@ def cells_dir(out: str | Path) -> Path:
 
 def luminance(image: np.ndarray) -> np.ndarray:
     """Rec. 709 luminance of a linear RGB image, per pixel."""
-    return np.asarray(image, dtype=np.float64) @ LUMA
+    return matmul(np.asarray(image, dtype=np.float64), LUMA)
 
 
 def _finite(x: float) -> float | str:

@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from phongref.elementary import sincos
+
 if TYPE_CHECKING:
     from phongref.scene.model import ProceduralHeight
 
@@ -56,8 +58,8 @@ def sine_height(uv: np.ndarray, frequency: tuple[float, float], amplitude: float
     """``F = A·sin(2π·fu·u)·sin(2π·fv·v)`` and its derivatives ``(F, Fu, Fv)`` at ``uv`` ``(N, 2)``."""
     uv = np.asarray(uv, np.float64)
     a, b = 2 * np.pi * frequency[0], 2 * np.pi * frequency[1]
-    su, cu = np.sin(a * uv[:, 0]), np.cos(a * uv[:, 0])
-    sv, cv = np.sin(b * uv[:, 1]), np.cos(b * uv[:, 1])
+    su, cu = sincos(a * uv[:, 0])
+    sv, cv = sincos(b * uv[:, 1])
     return amplitude * su * sv, amplitude * a * cu * sv, amplitude * b * su * cv
 
 

@@ -83,16 +83,19 @@ def to_display(image: np.ndarray, encoding: str = "srgb") -> np.ndarray:
     """Linear RGB → display values in [0, 1]: clamp, then encode.
 
     ``encoding="srgb"`` applies the sRGB transfer function (IEC 61966-2-1)
-    through colour-science; ``"linear"`` keeps the clamped values.
+    as colour-science writes it, with :func:`phongref.elementary.pow` (numpy's
+    power differs by an ulp between CPUs, which can move an 8-bit code);
+    ``"linear"`` keeps the clamped values.
     """
     if encoding not in ENCODINGS:
         raise PhongrefError(f"unknown encoding {encoding!r}; choose one of {', '.join(ENCODINGS)}")
     clamped = np.clip(np.asarray(image, dtype=np.float64), 0.0, 1.0)
     if encoding == "linear":
         return clamped
-    import colour  # slow to import (a second): only where an sRGB image is written
+    from phongref.elementary import pow as epow
 
-    return np.clip(colour.cctf_encoding(clamped, function="sRGB"), 0.0, 1.0)
+    encoded = np.where(clamped <= 0.0031308, clamped * 12.92, 1.055 * epow(clamped, 1 / 2.4) - 0.055)
+    return np.clip(encoded, 0.0, 1.0)
 
 
 def to_uint8(display: np.ndarray) -> np.ndarray:

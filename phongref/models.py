@@ -22,6 +22,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from phongref.elementary import pow as epow
+from phongref.elementary import powf
+
 __all__ = [
     "dot",
     "emission",
@@ -232,36 +235,43 @@ def phong_specular(
     return np.asarray(Os) * _scalar(scale) * np.asarray(Ip)
 
 
+def _power(c: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``c**n`` in the precision of ``c`` and ``n``: :func:`phongref.elementary.powf` for float32, else
+    :func:`phongref.elementary.pow` (numpy's power rounds differently on different CPUs)."""
+    if np.result_type(c, n) == np.float32:
+        return powf(c, n)
+    return epow(c, n)
+
+
 def _lit_power(c: np.ndarray, n: np.ndarray, lit: np.ndarray) -> np.ndarray:
-    """``c**n · lit`` for cosines ``c`` in [0, 1] and exponents ``n > 0``, as numpy's power gives it.
+    """``c**n · lit`` for cosines ``c`` in [0, 1] and exponents ``n > 0``, as :func:`_power` gives it.
 
     Most samples need no power: ``0**n = 0`` and ``1**n = 1``, unlit samples
     are 0, and where ``c**n`` is below an eighth of the smallest subnormal
-    (``2**-152`` in float32) numpy's power underflows to 0 — which it takes
-    ~100× longer to find than a normal power (its vector loop falls back to
-    scalar code there). Only the lit cosines in between are raised, by the
-    same power (``tests/test_native_kernels.py`` checks it against the whole
-    array's).
+    (``2**-152`` in float32) the power rounds to 0. Only the lit cosines in
+    between are raised, by the same power (``tests/test_native_kernels.py``
+    checks it against the whole array's); in a highlight of exponent 100
+    that skips every cosine below 0.35.
     """
     c, lit = np.broadcast_arrays(c, lit)
     if c.ndim == 0 or np.broadcast_shapes(c.shape, n.shape) != c.shape:
-        return c**n * lit
+        return _power(c, n) * lit
     # c in the power's precision, 0 where unlit.
     lobe = np.multiply(c, lit, dtype=np.result_type(c, n), order="C")
     flat = lobe.reshape(-1)  # a view (lobe is a new C-contiguous array)
     # (Indices, not a boolean mask: numpy gathers and scatters by index several times faster.)
     rows = np.flatnonzero((flat > 0) & (flat < 1))
-    # A scalar n stays a scalar: numpy squares for n = 2 rather than calling pow, here as there.
+    # A scalar n stays a scalar (the power's n = 2 is c·c, here as for the whole array).
     exponent = n if n.ndim == 0 else np.take(np.broadcast_to(n, c.shape).reshape(-1), rows)
     base = np.take(c.reshape(-1), rows)
     # c**n is below an eighth of the smallest subnormal (float32: 2**-149, and half of it rounds to 0)
-    # where c < 2**(-152/n), float32: the threshold's own rounding (a few ulps) is far inside that
-    # margin (a factor 8**(1/n) ≥ 1 + 2e-6 for n ≤ MAX_EXPONENT = 1e6).
+    # where c < 2**(-152/n): the threshold's own rounding (float64) is far inside that margin (a
+    # factor 8**(1/n) ≥ 1 + 2e-6 for n ≤ MAX_EXPONENT = 1e6). (log2 of a power of two is exact.)
     raised = np.zeros(base.shape, lobe.dtype)
     dtype = lobe.dtype.type
     underflow = dtype(np.log2(np.finfo(dtype).smallest_subnormal) - 3)
-    big = np.flatnonzero(base >= np.exp2(underflow / np.asarray(exponent, dtype)))
-    raised[big] = np.take(base, big) ** (exponent if n.ndim == 0 else np.take(exponent, big))
+    big = np.flatnonzero(base >= epow(2.0, np.float64(underflow) / np.asarray(exponent, np.float64)))
+    raised[big] = _power(np.take(base, big), exponent if n.ndim == 0 else np.take(exponent, big))
     flat[rows] = raised
     return lobe
 

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from phongref.elementary import sincos
 from phongref.linalg import matmul, norm
 
 __all__ = ["look_at", "scale", "rotate", "translate", "compose", "normalize"]
@@ -48,8 +49,7 @@ def translate(t: Sequence[float]) -> np.ndarray:
 def rotate(axis: Sequence[float], angle: float) -> np.ndarray:
     """Rotation by ``angle`` degrees about ``axis`` (right-handed, Rodrigues)."""
     x, y, z = normalize(axis)
-    th = np.radians(angle)
-    c, s = np.cos(th), np.sin(th)
+    s, c = (float(v) for v in sincos(np.radians(angle)))  # (radians: a multiplication by π/180)
     cc = 1.0 - c
     m = np.eye(4)
     m[:3, :3] = [

@@ -224,8 +224,9 @@ def test_renders_with_kernels_are_the_numpy_renders(monkeypatch, name):
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_lit_power_is_numpys_power_of_the_whole_array(dtype):
-    """Raising only the lit cosines in (0, 1) above the underflow: the bits of ``c**n · lit``."""
+def test_lit_power_is_the_power_of_the_whole_array(dtype):
+    """Raising only the lit cosines in (0, 1) above the underflow: the bits of ``c**n · lit`` with the
+    whole array raised by the same power (phongref.elementary's)."""
     n_samples = 1 << 16
     c = RNG.uniform(-0.2, 1.2, n_samples).astype(dtype)
     c[::5] = RNG.uniform(0, 0.15, c[::5].size)  # results near and below the smallest subnormal
@@ -236,7 +237,7 @@ def test_lit_power_is_numpys_power_of_the_whole_array(dtype):
                  RNG.uniform(0.5, 300, n_samples).astype(np.float32), np.asarray(2.0), np.asarray(3))
     for n in exponents:
         n = np.asarray(n)
-        want = c ** n * lit
+        want = models._power(c, n) * lit
         assert_same(models._lit_power(c, n, lit), want)
     # Scalars and arrays that broadcast the other way take the plain power.
-    assert_same(models._lit_power(np.asarray(0.5), np.asarray(2.0), np.asarray(True)), np.asarray(0.5) ** 2.0 * True)
+    assert_same(models._lit_power(np.asarray(0.5), np.asarray(2.0), np.asarray(True)), np.asarray(0.25))

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from phongref.elementary import tan
 from phongref.native.shapes import KERNEL_MIN_RAYS, kernels_pay
 from phongref.scene import Camera
 
@@ -62,7 +63,7 @@ def primary_rays(camera: Camera, width: int, height: int, k: int,
     cols = cols or slice(0, width)
     to_world = _to_world(camera)
     left, up, forward = to_world[:3, 0], to_world[:3, 1], to_world[:3, 2]
-    tan_half = math.tan(math.radians(camera.fov) / 2)
+    tan_half = float(tan(math.radians(camera.fov) / 2))
     offsets = strata_offsets(k)
     sx = (np.arange(cols.start, cols.stop)[None, :] + offsets[:, None]) / width  # (k, C)
     sy = (np.arange(rows.start, rows.stop)[None, :] + offsets[:, None]) / height  # (k, R)

@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from phongref import models
+from phongref.elementary import tan
 from phongref.errors import PhongrefError
 from phongref.linalg import matmul
 from phongref.models import dot
@@ -72,7 +73,7 @@ def project(scene: Scene, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     left, up, forward, eye = to_world[:3, 0], to_world[:3, 1], to_world[:3, 2], to_world[:3, 3]
     q = np.asarray(points, np.float64) - eye
     z = matmul(q, forward)
-    tan_half = math.tan(math.radians(cam.fov) / 2)
+    tan_half = float(tan(math.radians(cam.fov) / 2))
     with np.errstate(divide="ignore", invalid="ignore"):
         X = (1 - matmul(q, left) / (z * tan_half)) / 2 * (r.width * k)
         Y = (1 - matmul(q, up) / (z * tan_half * r.height / r.width)) / 2 * (r.height * k)

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from phongref.elementary import pow as epow
 from phongref.errors import SceneError
 from phongref.linalg import norm, solve2, transform_points
 from phongref.scene import (
@@ -183,11 +184,12 @@ def _fade(scene: Scene, index: int, light: PointLight) -> _Fade | Refusal:
     if c == 0:  # fatt = min(1/c1, 1), a constant
         return _Fade(scale=min(1.0 / c1, 1.0) if clamp else 1.0 / c1)
     d_min = nearest_surface(scene, light.position)
-    if clamp and c1 + c * d_min ** power < 1:
-        reach = ((1 - c1) / c) ** (1 / power)
+    # (phongref.elementary's pow: the C library's differs by an ulp between CPUs, and fd reaches the file)
+    if clamp and c1 + c * float(epow(d_min, power)) < 1:
+        reach = float(epow((1 - c1) / c, 1 / power))
         return Refusal(key, f"Foley's clamp min(…, 1) bites within {reach:.4g} of the light (the nearest "
                             f"surface may be {d_min:.4g} away), and POV-Ray's fade has no clamp")
-    fd = (c1 / c) ** (1 / power) if c1 > 0 else d_min * 2.0 ** (-FADE_BITS / power)
+    fd = float(epow(c1 / c, 1 / power)) if c1 > 0 else d_min * float(epow(2.0, -FADE_BITS / power))
     if not fd > MIN_FADE_DISTANCE:
         if c1 > 0:
             return Refusal(key, f"the fade distance (c1/c)^(1/p) = {fd:.3g} is below POV-Ray's smallest, "
@@ -196,7 +198,7 @@ def _fade(scene: Scene, index: int, light: PointLight) -> _Fade | Refusal:
                             f"({d_min:.3g} away): below POV-Ray's smallest, 1e-10")
     if c1 > 0:
         return _Fade(scale=1.0 / (2 * c1), distance=fd, power=power)
-    return _Fade(scale=1.0 / (2 * c * fd ** power), distance=fd, power=power)
+    return _Fade(scale=1.0 / (2 * c * float(epow(fd, power))), distance=fd, power=power)
 
 
 # --------------------------------------------------------------------------- refusals

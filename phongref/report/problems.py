@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from phongref import setups
+from phongref.elementary import asin, cos, hypot, log, tan
 from phongref.image import pyplot, save_figure, write_png
 from phongref.linalg import norm, transform_vectors
 from phongref.scene import PointLight, Scene, Sphere
@@ -228,10 +229,10 @@ def silhouette() -> Demo:
     radius = 1.2
     dist = float(norm(np.asarray(base.camera.origin, float)))
     # The analytic outline: a circle on the film, of angular radius asin(radius/dist) about the axis.
-    half = math.tan(math.radians(base.camera.fov) / 2)
-    outline = math.tan(math.asin(radius / dist)) / half * (r.width * k) / 2  # in samples
+    half = float(tan(math.radians(base.camera.fov) / 2))
+    outline = float(tan(asin(radius / dist))) / half * (r.width * k) / 2  # in samples
     rows, cols = np.mgrid[0:r.height * k, 0:r.width * k]
-    rho = np.hypot(cols + 0.5 - r.width * k / 2, rows + 0.5 - r.height * k / 2)
+    rho = hypot(cols + 0.5 - r.width * k / 2, rows + 0.5 - r.height * k / 2)
     inside = rho <= outline
     points, images = [], []
     for rings, segments in SILHOUETTE_TESSELLATIONS:
@@ -245,9 +246,9 @@ def silhouette() -> Demo:
             images.append((f"{segments}×{rings} ({s.objects[0].faces.shape[0]} triangles)", out.image))
     n = np.array([p[0] for p in points], float)
     err = np.array([p[1] for p in points])
-    slope = float(np.polyfit(np.log(n[1:]), np.log(err[1:]), 1)[0])
+    slope = float(np.polyfit(log(n[1:]), log(err[1:]), 1)[0])
     # A polygon of `segments` sides inscribed in the outline circle misses it by R(1 - cos(π/segments)).
-    sagitta = [outline / k * (1 - math.cos(math.pi / p[2])) for p in points]
+    sagitta = [outline / k * (1 - float(cos(math.pi / p[2]))) for p in points]
 
     def plot(axes):
         ax = axes[0]

@@ -27,6 +27,8 @@ else:  # pragma: no cover
 import numpy as np
 
 from phongref import setups
+from phongref.elementary import log
+from phongref.elementary import pow as epow
 from phongref.image import pyplot, save_figure
 from phongref.scene import Scene, parse_scene
 
@@ -110,8 +112,8 @@ def error_study(size: tuple[int, int] = (128, 96), spp: int = 4,
 def fitted_slope(points: list[StudyPoint], mode: str, finest: int = 4) -> float:
     """Least-squares slope of log(error) against log(triangles) over the ``finest`` tessellations."""
     pts = points[-finest:]
-    x = np.log([p.triangles for p in pts])
-    y = np.log([p.errors[mode] for p in pts])
+    x = log([p.triangles for p in pts])
+    y = log([p.errors[mode] for p in pts])
     return float(np.polyfit(x, y, 1)[0])
 
 
@@ -126,7 +128,7 @@ def error_plot_png(path: Path, points: list[StudyPoint]) -> None:
         ax.loglog(n, err, marker=marker, label=f"{mode} (slope {fitted_slope(points, mode):.2f})")
     for power, style, label in ((1.0, ":", "∝ 1/N"), (0.5, "--", "∝ 1/√N")):
         anchor = points[0].errors["phong" if power == 1.0 else "flat"]
-        ax.loglog(n, anchor * (n / n[0]) ** -power, "k" + style, linewidth=0.8, label=label)
+        ax.loglog(n, anchor * epow(n / n[0], -power), "k" + style, linewidth=0.8, label=label)
     ax.set_xlabel("triangles N")
     ax.set_ylabel("mean |mesh − sphere| / max, inside the outline")
     ax.set_title("Tessellated sphere against the analytic sphere (native)")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from phongref.elementary import pow as epow
 from phongref.image import pyplot, save_figure, to_display
 from phongref.scene import Scene
 
@@ -120,7 +121,7 @@ def icosahedra(n: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarra
     ico = meshes.icosphere(0)
     rng = np.random.default_rng(seed)
     centres = rng.uniform(-1, 1, (n, 3)) * [4.0, 3.0, 2.0]
-    size = 0.35 / max(1.0, n / 200) ** (1 / 3)
+    size = 0.35 / float(epow(max(1.0, n / 200), 1 / 3))
     v = (ico.vertices[None] * size + centres[:, None]).reshape(-1, 3)
     f = (ico.faces[None] + (np.arange(n) * len(ico.vertices))[:, None, None]).reshape(-1, 3)
     return v.astype(np.float32), f.astype(np.int32), np.repeat(np.arange(n), len(ico.faces))

@@ -4,6 +4,15 @@
 XML scene (what Mitsuba rendered, loadable with ``mi.load_file`` once
 phongref's plugins are registered); ``reference/images/NAME.exr`` is its
 Mitsuba render at the setup's own (test) resolution.
+
+Where they are (:func:`reference_dir`): ``$PHONGREF_REFERENCE_DIR`` if set;
+else, in an installed phongref (a wheel), the package data
+``phongref/_reference/`` (the checkout's ``reference/`` packaged, see
+pyproject.toml); else the checkout's top-level ``reference/`` (an editable
+install). ``references --update`` rewrites the checkout's folder, or
+``$PHONGREF_REFERENCE_DIR``; it never writes into an installed package,
+whose folder may be read-only and is the installer's to replace
+(:func:`update_root` says so in one line).
 """
 
 from __future__ import annotations
@@ -18,8 +27,8 @@ from phongref import setups
 from phongref.errors import PhongrefError
 from phongref.image import atomic_path, read_exr, write_exr
 
-__all__ = ["reference_dir", "scene_path", "image_path", "RefStatus", "check", "update",
-           "IMAGE_TOLERANCE"]
+__all__ = ["reference_dir", "update_root", "scene_path", "image_path", "RefStatus", "check", "update",
+           "IMAGE_TOLERANCE", "PACKAGED_DIR", "CHECKOUT_DIR"]
 
 ENV_DIR = "PHONGREF_REFERENCE_DIR"
 #: A stored image is out of date when a fresh render differs by more than
@@ -27,12 +36,35 @@ ENV_DIR = "PHONGREF_REFERENCE_DIR"
 IMAGE_TOLERANCE = 1e-5
 
 
+#: The references packaged with an installed phongref (a wheel).
+PACKAGED_DIR = Path(__file__).resolve().parent / "_reference"
+#: The references of a source checkout (an editable install reads and writes these).
+CHECKOUT_DIR = Path(__file__).resolve().parents[1] / "reference"
+
+
 def reference_dir() -> Path:
-    """``$PHONGREF_REFERENCE_DIR``, else ``reference/`` of the source checkout."""
+    """``$PHONGREF_REFERENCE_DIR``, else the installed package's references, else the checkout's."""
     env = os.environ.get(ENV_DIR)
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[1] / "reference"
+    return PACKAGED_DIR if PACKAGED_DIR.is_dir() else CHECKOUT_DIR
+
+
+def update_root() -> Path:
+    """The folder ``references --update`` writes: :func:`reference_dir`, unless that is an
+    installed package's.
+
+    Raises
+    ------
+    PhongrefError
+        In an installed phongref without ``$PHONGREF_REFERENCE_DIR`` (before any work).
+    """
+    root = reference_dir()
+    if not os.environ.get(ENV_DIR) and root == PACKAGED_DIR:
+        raise PhongrefError(f"references --update: {root} holds the references of an installed phongref "
+                            f"and is not rewritten in place; set {ENV_DIR}=DIR to write updated ones to "
+                            "DIR (phongref then reads them from there)")
+    return root
 
 
 def scene_path(name: str, root: Path | None = None) -> Path:
@@ -124,6 +156,7 @@ def check(names: list[str] | None = None, variant: str | None = None,
 def update(names: list[str] | None = None, variant: str | None = None,
            root: Path | None = None) -> list[RefStatus]:
     """Rewrite the references that are new or differ; return their prior status."""
+    root = root or update_root()
     out = []
     for name in names or setups.names():
         xml, plys, image = _fresh(name, variant)
@@ -135,7 +168,9 @@ def update(names: list[str] | None = None, variant: str | None = None,
                     tmp.write_bytes(data)
             with atomic_path(sp) as tmp:
                 tmp.write_text(xml, encoding="utf-8")
-        if status.image != "ok":
+        # A scene that changed is rendered anew: the stored image is always the render of the
+        # stored scene, even where the change moved it by less than IMAGE_TOLERANCE.
+        if status.image != "ok" or status.scene != "ok":
             write_exr(image_path(name, root), image)
         out.append(status)
     return out

@@ -9,6 +9,7 @@ parameters), :mod:`~phongref.native.shading` (the local model),
 :mod:`~phongref.native.pipeline` (tiles and threads).
 """
 
+import phongref.native.numba_cache  # noqa: F401 - first: where numba may cache the kernels (a read-only install)
 from phongref.native.materials import ShadingTables
 from phongref.native.pipeline import render, render_samples, render_terms
 from phongref.native.shading import shade

@@ -50,7 +50,8 @@ try:
 except ImportError:  # pragma: no cover - not on POSIX: no locking, markers still protect
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["publish", "render_template", "heatmap_png", "colourbar_css", "environment_info"]
+__all__ = ["publish", "check_folder", "owned_paths", "render_template", "heatmap_png", "colourbar_css",
+           "environment_info"]
 
 RUN_PREFIX = "run-"
 #: In the output folder: what phongref page it holds.
@@ -147,6 +148,25 @@ def publish(out_dir: str | Path, page: str = "index.html", kind: str = "report"
         if not committed:
             shutil.rmtree(run_dir, ignore_errors=True)
         raise
+
+
+def check_folder(out_dir: str | Path, page: str = "index.html", kind: str = "report") -> None:
+    """Refuse, before any work, a folder :func:`publish` would refuse (it writes nothing)."""
+    out = Path(out_dir)
+    _require_folder(out)
+    if out.is_dir():
+        _claim(out, page, kind, write=False)
+
+
+def owned_paths(out_dir: str | Path, page: str = "index.html") -> tuple[list[Path], list[Path]]:
+    """What publishing into ``out_dir`` may replace or remove: its files, and the run folders of
+    earlier pages (marked by phongref; cleanup removes them)."""
+    out = Path(out_dir)
+    files = [out / page, out / FOLDER_MARKER, out / LOCK_FILE]
+    runs = [] if not out.is_dir() else [
+        p for p in out.iterdir() if p.name.startswith(RUN_PREFIX) and not p.is_symlink() and p.is_dir()
+        and _read_run_marker(p) is not None]
+    return files, runs
 
 
 # --------------------------------------------------------------------------

@@ -128,7 +128,6 @@ def write_page(result: SweepResult, command: str | None = None) -> Path:
 
     plan = result.plan
     out = plan.out
-    heatmap_figure(result, out / HEATMAP)
     names = metric_names(plan.renderer)
     panels = []
     for p in panel_grids(result):
@@ -152,8 +151,11 @@ def write_page(result: SweepResult, command: str | None = None) -> Path:
                "cells": [{k: r.get(k) for k in ("key", "label", "params", "index", "status", "error",
                                                 "metrics", "passed", "failures", "variant")}
                          for r in result.records]}
+    # The summary first: it marks the folder as a sweep's, so a run stopped before the page is written
+    # leaves a heat map the next run knows as its own.
     with atomic_path(out / "sweep.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    heatmap_figure(result, out / HEATMAP)
     with atomic_path(out / "index.html") as tmp:
         tmp.write_text(html, encoding="utf-8")
     return out / "index.html"

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from phongref.errors import PhongrefError
+from phongref.outputs import refuse_overwriting_inputs
 from phongref.sweep.cell import TMP_PREFIX, CellTask, cells_dir, read_cell
 from phongref.sweep.grid import (
     RENDERERS,
@@ -76,7 +77,7 @@ class SweepResult:
 
 
 def _claim_folder(out: Path) -> None:
-    """Refuse an output folder that is a file, or holds a page that is not a sweep's."""
+    """Refuse an output folder that is a file, or holds a page, summary or heat map that is not a sweep's."""
     for p in (out, *out.parents):
         if p.exists():
             if not p.is_dir():
@@ -85,7 +86,10 @@ def _claim_folder(out: Path) -> None:
     if (out / ".phongref").exists():  # phongref report / gallery / check folders
         raise PhongrefError(f"-o {out}: holds another phongref page (a report or gallery); not replacing it: "
                             "choose another folder")
-    if (out / PAGE).exists() or (out / PAGE).is_symlink():
+    # The sweep's own files (the page, its summary, the heat map) may replace only a sweep's: a user's
+    # sweep.json or heatmap.png in a folder without a page is not written over either.
+    ours = [n for n in _page_files() if (out / n).exists() or (out / n).is_symlink()]
+    if ours:
         summary = out / SUMMARY_FILE
         why = ""
         if not summary.exists():
@@ -99,8 +103,15 @@ def _claim_folder(out: Path) -> None:
                 if not isinstance(data, dict) or data.get("phongref") != "sweep":
                     why = f"its {SUMMARY_FILE} is not a sweep's"
         if why:
-            raise PhongrefError(f"-o {out}: {out / PAGE} was not written by phongref sweep ({why}); not "
+            raise PhongrefError(f"-o {out}: {out / ours[0]} was not written by phongref sweep ({why}); not "
                                 "replacing it: choose another folder")
+
+
+def _page_files() -> tuple[str, ...]:
+    """The files a sweep writes beside its cells, the page first."""
+    from phongref.sweep.page import HEATMAP
+
+    return (PAGE, SUMMARY_FILE, HEATMAP)
 
 
 def _base_scene(item: str) -> tuple[str, str, str, dict[str, Any], Any]:
@@ -157,6 +168,8 @@ def plan_sweep(scene: str, params: list[str | Param], out: str | Path, renderer:
     # File names absolute, so that a worker in another folder reads the same files; their contents
     # go into each cell's hash, so that an edited texture or mesh renders its cells again.
     data, files = absolute_files(data, source)
+    refuse_overwriting_inputs("-o", [out / n for n in _page_files()],
+                              {**dict.fromkeys(files, "a file the scene names"), **base.input_files()})
     digests = file_digests(files)
     resolved, cells = build_grid(data, parsed, base)
     validate_cells(cells, resolved, source, MIN_SIDE if renderer == "both" else 1)

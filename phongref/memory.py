@@ -24,7 +24,8 @@ from pathlib import Path
 from phongref.errors import PhongrefError
 
 __all__ = ["available_bytes", "require_memory", "format_bytes", "native_render_bytes",
-           "native_samples_bytes", "mitsuba_render_bytes", "png_write_bytes"]
+           "native_samples_bytes", "mitsuba_render_bytes", "png_write_bytes", "texture_read_bytes",
+           "bake_bytes", "scene_input_bytes", "require_render_memory"]
 
 #: Native: working set of one tile sample (measured ~260 B), with a margin.
 NATIVE_BYTES_PER_TILE_SAMPLE = 1024
@@ -32,6 +33,13 @@ NATIVE_BYTES_PER_TILE_SAMPLE = 1024
 MITSUBA_BYTES_PER_PIXEL = 96
 #: Mitsuba: the compiled kernel, scene and Dr.Jit's pools (measured ~150 MiB).
 MITSUBA_BASE_BYTES = 384 * 2**20
+#: Native Whitted: one ray of a depth while it is traced and shaded (origin, direction, weight,
+#: sample, path; its hit, shading terms and children): measured 300–370 B, the glass-in-a-mirror-box
+#: tree at 1.2 M and 2.3 M live rays.
+NATIVE_BYTES_PER_WHITTED_RAY = 512
+#: Mitsuba Whitted (llvm): one ray of a depth in the wavefront while it is traced (measured ~360 B,
+#: the same tree at 512×384, 0.7 M and 2 M live rays).
+MITSUBA_BYTES_PER_WHITTED_RAY = 512
 
 
 def _meminfo_available() -> int | None:
@@ -105,10 +113,11 @@ def native_render_bytes(width: int, height: int, spp: int, tile_samples: int = 6
 def native_samples_bytes(width: int, height: int, spp: int, n_lights: int) -> int:
     """Estimated peak memory of :func:`phongref.native.render_samples`, in bytes.
 
-    Every sample is kept: float32 RGB and int32 labels (1 + one per light),
-    twice over for the tile being copied in, plus the tiles' working set.
+    Every sample is kept: float32 RGB, int32 labels and their float32
+    margins (2 + one per light each), twice over for the tile being copied
+    in, plus the tiles' working set.
     """
-    kept = width * height * spp * (3 + 1 + n_lights) * 4
+    kept = width * height * spp * (3 + 2 * (2 + n_lights)) * 4
     return 2 * kept + min(width * height * spp, 65536) * NATIVE_BYTES_PER_TILE_SAMPLE
 
 
@@ -131,6 +140,96 @@ def mitsuba_render_bytes(width: int, height: int, spp: int, extra_channels: int 
     """
     del spp
     return MITSUBA_BASE_BYTES + width * height * (MITSUBA_BYTES_PER_PIXEL + 16 * extra_channels)
+
+
+def texture_read_bytes(width: int, height: int, planes: int, file_bytes_per_value: int = 1) -> int:
+    """Estimated peak memory of reading a texture file (:func:`phongref.scene.textures.load_texture`).
+
+    The file's decoded values (``planes`` per texel, ``file_bytes_per_value``
+    each: 1 for an 8-bit PNG, 2 or 4 for a half or float EXR), the float32
+    RGB texture (grey looked up first, then repeated), and the value checks'
+    boolean temporaries (four per value).
+    """
+    per_texel = planes * file_bytes_per_value + 12 + (4 if planes < 3 else 0) + 4 * 3
+    return width * height * per_texel
+
+
+#: Baking: the full-map arrays of :func:`phongref.native.bake.bake_normal_map` per texel, at the
+#: worst of its phases (coverage: owner, barycentrics, counts; tracing: those, the texel list, the
+#: float64 map; dilation: the map, the nearest-texel indices and the gathered values).
+BAKE_BYTES_PER_TEXEL = 80
+#: Baking: the chunks of texels traced at a time (2¹⁸ texels, ~500 B each), and the write's bands.
+BAKE_CHUNK_BYTES = 192 * 2**20
+#: Baking: the high-poly mesh's BVH and its float64 face normals, per triangle.
+BAKE_BYTES_PER_TRIANGLE = 160
+
+
+def bake_bytes(width: int, height: int, triangles: int, vertices: int) -> int:
+    """Estimated peak memory of baking a ``width``×``height`` normal map from a mesh of ``triangles``."""
+    return (width * height * BAKE_BYTES_PER_TEXEL + BAKE_CHUNK_BYTES + triangles * BAKE_BYTES_PER_TRIANGLE
+            + vertices * 24)
+
+
+#: Native: a mesh's BVH (built per render), triangle records and shading tables, per triangle
+#: (measured ~170 B, the 5 M-triangle teapot at resolution 279).
+NATIVE_BYTES_PER_TRIANGLE = 256
+#: Mitsuba: its copy of a mesh (positions, normals, uvs, faces) and its BVH, per triangle (measured
+#: ~150 B, the same teapot).
+MITSUBA_BYTES_PER_TRIANGLE = 256
+#: Mitsuba: per texel of a bitmap, the file's 8-bit values it reads again, the float32 texture it
+#: builds (measured 12 B for RGB, 8192²) and the texels phongref hashes into the material's token.
+MITSUBA_BYTES_PER_TEXEL = 32
+
+
+def scene_input_bytes(scene, renderer: str) -> list[tuple[int, str]]:
+    """What a render of ``scene`` allocates for its inputs, largest first: ``(bytes, what)`` pairs.
+
+    ``renderer`` is ``"native"`` (meshes: their BVH and tables; textures
+    are read in place) or ``"mitsuba"`` (its own copy of every mesh and
+    bitmap). ``what`` names the input by its key, e.g. ``"objects[2], a mesh
+    of 5 000 000 triangles (teapot.obj)"`` or ``"materials.floor.Od, the
+    8192x8192 texture wood.png"``.
+    """
+    per_triangle = NATIVE_BYTES_PER_TRIANGLE if renderer == "native" else MITSUBA_BYTES_PER_TRIANGLE
+    per_texel = 0 if renderer == "native" else MITSUBA_BYTES_PER_TEXEL
+    parts: dict[object, tuple[int, str]] = {}
+    for i, obj in enumerate(scene.objects):
+        faces = getattr(obj, "faces", None)
+        if faces is not None:
+            source = getattr(obj, "file", None) or getattr(obj, "source", "")
+            parts[i] = (len(faces) * per_triangle, f"objects[{i}], a mesh of {_count(len(faces))} triangles"
+                        + (f" ({source})" if source else ""))
+    for name, mat in scene.materials.items() if per_texel else ():
+        maps = {**mat.textures, "normal_map": mat.normal_map, "bump": mat.bump.height if mat.bump else None}
+        for key, tex in maps.items():
+            data, path = getattr(tex, "data", None), getattr(tex, "path", None)
+            if data is not None and path and path not in parts:  # a file Mitsuba reads once
+                h, w = data.shape[:2]
+                parts[path] = (w * h * per_texel, f"materials.{name}.{key}, the {w}x{h} texture {path}")
+    return sorted(parts.values(), key=lambda part: -part[0])
+
+
+def require_render_memory(render_bytes: int, what: str, scene, renderer: str) -> None:
+    """:func:`require_memory` for a render: ``render_bytes`` (the image and its working set) plus what
+    :func:`scene_input_bytes` counts; a refusal names the largest share and what would shrink it.
+    """
+    inputs = scene_input_bytes(scene, renderer)
+    total = render_bytes + sum(n for n, _ in inputs)
+    available = available_bytes()
+    if total <= available:
+        return
+    if not inputs or inputs[0][0] <= render_bytes:
+        raise PhongrefError(f"{what} needs about {format_bytes(total)}, more than the "
+                            f"{format_bytes(available)} available (try a smaller --width/--height or --spp)")
+    share, name = inputs[0]
+    advice = "a coarser mesh" if name.startswith("objects[") else "a smaller texture"
+    raise PhongrefError(f"{scene.source}: {name}: needs about {format_bytes(share)} in {what} "
+                        f"({format_bytes(total)} in all), more than the {format_bytes(available)} available; "
+                        f"use {advice}")
+
+
+def _count(n: int) -> str:
+    return f"{n:,}".replace(",", " ")
 
 
 def png_write_bytes(width: int, height: int) -> int:

@@ -11,9 +11,9 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from phongref.errors import RenderError
+from phongref.errors import PhongrefError, RenderError
 from phongref.interrupts import deferred_interrupts
-from phongref.memory import mitsuba_render_bytes, require_memory
+from phongref.memory import mitsuba_render_bytes, require_render_memory
 from phongref.mitsuba.variant import FAST_VARIANT, choose_variant, in_probe, probe_variant
 from phongref.native.film import SampleImage
 from phongref.scene import MeshObject, Scene
@@ -80,6 +80,8 @@ def _render(ms, **kwargs) -> np.ndarray:
             # e.g. "[Sampler] sample_count should be a multiple of samples_per_wavefront!" when
             # W·H·spp outgrows one wavefront: one line, not drjit's chained traceback.
             cause = exc.__cause__ or exc.__context__ or exc
+            if isinstance(cause, PhongrefError):  # phongref's own integrator refused (a runaway ray tree)
+                raise cause from None
             first = next((line for line in str(cause).splitlines() if line.strip()), str(exc))
             raise RenderError(f"Mitsuba could not render this scene: {first.strip()} "
                               "(try a smaller --width/--height or --spp)") from None
@@ -111,7 +113,9 @@ def load_mitsuba_scene(scene: Scene, variant: str | None = None):
     from phongref.mitsuba.translate import to_mitsuba_dict, translate
 
     set_variant(variant)
-    return _import_mitsuba().load_dict(to_mitsuba_dict(translate(scene)))
+    ms = _import_mitsuba().load_dict(to_mitsuba_dict(translate(scene)))
+    ms.integrator().source = scene.source  # named by the integrator's refusals
+    return ms
 
 
 def render_mitsuba(scene: Scene, variant: str | None = None, seed: int = 0) -> np.ndarray:
@@ -121,8 +125,8 @@ def render_mitsuba(scene: Scene, variant: str | None = None, seed: int = 0) -> n
     picks (llvm_ad_rgb where it works, else scalar_rgb).
     """
     r = scene.render
-    require_memory(mitsuba_render_bytes(r.width, r.height, r.spp),
-                   f"a Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
+    require_render_memory(mitsuba_render_bytes(r.width, r.height, r.spp),
+                          f"a Mitsuba render of {r.width}×{r.height} at {r.spp} spp", scene, "mitsuba")
     ms = load_mitsuba_scene(scene, variant)
     return _render(ms, seed=seed, spp=scene.render.spp)
 
@@ -138,8 +142,10 @@ def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int =
     from phongref.mitsuba.translate import to_mitsuba_dict, translate
 
     r = scene.render
-    require_memory(mitsuba_render_bytes(r.width * r.strata, r.height * r.strata, 1, 2 + len(scene.lights)),
-                   f"a sample-by-sample Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
+    k = r.strata
+    require_render_memory(mitsuba_render_bytes(r.width * k, r.height * k, 1, 2 + len(scene.lights)),
+                          f"a sample-by-sample Mitsuba render of {r.width}×{r.height} at {r.spp} spp", scene,
+                          "mitsuba")
     set_variant(variant)
     mi = _import_mitsuba()
     k = scene.render.strata
@@ -153,6 +159,7 @@ def render_mitsuba_samples(scene: Scene, variant: str | None = None, seed: int =
     # optimize=False: Mitsuba would merge rectangles sharing a BSDF into one shape,
     # and the labels need each object apart.
     ms = mi.load_dict(to_mitsuba_dict(tree), optimize=False)
+    ms.integrator().source = scene.source
     out = _render(ms, seed=seed, spp=1)
     labels = np.rint(out[..., 3:]).astype(np.int32)
     return SampleImage(np.ascontiguousarray(out[..., :3]), labels, k)
@@ -173,13 +180,15 @@ def render_mitsuba_terms(scene: Scene, variant: str | None = None, seed: int = 0
 
     r = scene.render
     names = term_names(scene)
-    require_memory(mitsuba_render_bytes(r.width, r.height, r.spp, 3 * len(names)),
-                   f"the {len(names)} term images of a Mitsuba render of {r.width}×{r.height} at {r.spp} spp")
+    require_render_memory(mitsuba_render_bytes(r.width, r.height, r.spp, 3 * len(names)),
+                          f"the {len(names)} term images of a Mitsuba render of {r.width}×{r.height} at "
+                          f"{r.spp} spp", scene, "mitsuba")
     set_variant(variant)
     mi = _import_mitsuba()
     tree = translate(scene)
     tree["integrator"]["terms"] = ",".join(names)
     ms = mi.load_dict(to_mitsuba_dict(tree))
+    ms.integrator().source = scene.source
     out = _render(ms, seed=seed, spp=r.spp)
     terms = {name: np.ascontiguousarray(out[..., 3 + 3 * i:6 + 3 * i]) for i, name in enumerate(names)}
     return np.ascontiguousarray(out[..., :3]), terms

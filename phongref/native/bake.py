@@ -39,6 +39,7 @@ import numpy as np
 from phongref import models
 from phongref.errors import PhongrefError
 from phongref.linalg import norm
+from phongref.memory import bake_bytes, require_memory
 
 __all__ = ["BakeError", "BakeWarning", "BakeResult", "bake_normal_map", "uv_coverage",
            "write_normal_map", "MAX_BAKE_SIZE"]
@@ -206,6 +207,13 @@ def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int]
     if cage <= 0:
         raise BakeError("--cage: must be > 0: each ray starts on the low-poly surface moved out by the cage, "
                         "and a ray that starts on a surface cannot see it")
+    try:  # refused before the first full-map array is allocated
+        n_texels, n_faces = (f"{n:,}".replace(",", " ") for n in (width * height, len(high.faces)))
+        require_memory(bake_bytes(width, height, len(high.faces), len(high.vertices)),
+                       f"--size {width}x{height}: baking a normal map of {n_texels} texels from {n_faces} "
+                       "triangles")
+    except PhongrefError as refused:
+        raise BakeError(str(refused)) from None
     owner, bary, count = uv_coverage(low.uvs, low.faces, width, height)
     covered = owner >= 0
     if not covered.any():
@@ -216,25 +224,62 @@ def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int]
         warnings.warn(f"{lo_name}: {overlap} texels lie in more than one triangle's uvs (overlapping "
                       "uvs): each takes the first triangle's normal", BakeWarning, stacklevel=2)
 
-    rows, cols = np.nonzero(covered)
-    face = owner[rows, cols]
-    b = bary[rows, cols]
-    corners = low.faces[face]
-    w = np.stack([1.0 - b[:, 0] - b[:, 1], b[:, 0], b[:, 1]], axis=1)
-    P = np.einsum("nk,nkc->nc", w, lo_v[corners])
-    lo_n = np.asarray(low.normals, np.float32).astype(np.float64)
-    N = np.einsum("nk,nkc->nc", w, lo_n[corners])
-    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    del count  # the full-map arrays are most of a large bake's memory: only owner and bary go on
     from phongref.native.shapes import uv_tangents
 
     dp_du, _ = uv_tangents(low.vertices, low.faces, low.uvs)
-    s, t = models.tangent_frame(N, dp_du[face])
-
+    lo_n = np.asarray(low.normals, np.float32).astype(np.float64)
     hi_v = np.asarray(high.vertices, np.float32)
     hi_f = np.asarray(high.faces, np.int32)
     bvh = build_bvh(hi_v, hi_f)
     e = hi_v.astype(np.float64)[hi_f]
     hi_ng = np.cross(e[:, 1] - e[:, 0], e[:, 2] - e[:, 0])
+    del e
+    hi_n = np.asarray(high.normals, np.float32).astype(np.float64)
+    low_mesh = (lo_v, lo_n, np.asarray(low.faces), dp_du, extent)
+    high_mesh = (hi_v, hi_f, hi_n, hi_ng, bvh)
+    texels = np.flatnonzero(covered)  # row-major, as np.nonzero(covered)
+    rgb = np.empty((height, width, 3))
+    hit_map = np.zeros((height, width), bool)
+    # Texel by texel the bake is independent of its neighbours: in chunks its working set (~500 B per
+    # texel) stays bounded whatever the size. Chunks start at whole packets of the BVH's rays, whose
+    # ties between two triangles at one t go by packet (identical to one pass at 1024² to 2048²).
+    for start in range(0, texels.size, _BAKE_CHUNK):
+        rows, cols = np.divmod(texels[start:start + _BAKE_CHUNK], width)
+        n_l, hit = _bake_texels(owner[rows, cols], bary[rows, cols], low_mesh, high_mesh, cage, max_distance)
+        rgb[rows, cols] = 0.5 * n_l + 0.5
+        hit_map[rows, cols] = hit
+    hits, n_covered = int(hit_map.sum()), int(texels.size)
+    del owner, bary, texels, bvh
+    if hits < 0.5 * n_covered:
+        raise BakeError(f"{hi_name} and {lo_name} do not overlap: only {hits} of {n_covered} covered "
+                        f"texels ({hits / n_covered:.1%}) found the high-poly surface within the cage "
+                        f"{cage:g} and max distance {max_distance:g} (they must be in the same place and "
+                        f"scale; or raise --cage / --max-distance)")
+    if hits < n_covered:
+        warnings.warn(f"{hi_name}: {n_covered - hits} of {n_covered} covered texels found no high-poly "
+                      f"surface within the cage {cage:g} and max distance {max_distance:g}; they are flat "
+                      "(0.5, 0.5, 1)", BakeWarning, stacklevel=2)
+    _dilate(rgb, covered)
+    return BakeResult(rgb, covered, hit_map, overlap, float(cage), float(max_distance))
+
+
+#: Covered texels baked at a time (:func:`bake_normal_map`): ~130 MiB of working set.
+_BAKE_CHUNK = 1 << 18
+
+
+def _bake_texels(face: np.ndarray, b: np.ndarray, low_mesh: tuple, high_mesh: tuple, cage: float,
+                 max_distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The tangent-space normal ``(n, 3)`` of texels lying in low-poly triangles ``face`` at barycentrics
+    ``b`` ``(n, 2)``, and whether each found the high-poly surface (steps 1–3 of the module doc)."""
+    lo_v, lo_n, lo_f, dp_du, extent = low_mesh
+    hi_v, hi_f, hi_n, hi_ng, bvh = high_mesh
+    corners = lo_f[face]
+    w = np.stack([1.0 - b[:, 0] - b[:, 1], b[:, 0], b[:, 1]], axis=1)
+    P = np.einsum("nk,nkc->nc", w, lo_v[corners])
+    N = np.einsum("nk,nkc->nc", w, lo_n[corners])
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    s, t = models.tangent_frame(N, dp_du[face])
     origin = P + cage * N
     direction = -N
     length = cage + max_distance
@@ -268,31 +313,16 @@ def bake_normal_map(high: _MeshLike, low: _MeshLike, size: int | tuple[int, int]
         travelled[todo] += step
         todo = todo[travelled[todo] < length]
     hit = found >= 0
-    if hit.sum() < 0.5 * len(P):
-        raise BakeError(f"{hi_name} and {lo_name} do not overlap: only {int(hit.sum())} of {len(P)} covered "
-                        f"texels ({hit.mean():.1%}) found the high-poly surface within the cage {cage:g} "
-                        f"and max distance {max_distance:g} (they must be in the same place and scale; "
-                        f"or raise --cage / --max-distance)")
-    if not hit.all():
-        warnings.warn(f"{hi_name}: {int((~hit).sum())} of {len(P)} covered texels found no high-poly surface "
-                      f"within the cage {cage:g} and max distance {max_distance:g}; they are flat "
-                      "(0.5, 0.5, 1)", BakeWarning, stacklevel=2)
     n_l = np.zeros((len(P), 3))
     n_l[:, 2] = 1.0
     if hit.any():
-        hi_n = np.asarray(high.normals, np.float32).astype(np.float64)[hi_f[found[hit]]]
         hb = hit_b[hit]
         wh = np.stack([1.0 - hb[:, 0] - hb[:, 1], hb[:, 0], hb[:, 1]], axis=1)
-        n_h = np.einsum("nk,nkc->nc", wh, hi_n)
+        n_h = np.einsum("nk,nkc->nc", wh, hi_n[hi_f[found[hit]]])
         n_h /= np.maximum(np.linalg.norm(n_h, axis=1, keepdims=True), 1e-300)
         n_l[hit] = np.stack([np.einsum("nc,nc->n", n_h, s[hit]), np.einsum("nc,nc->n", n_h, t[hit]),
                              np.einsum("nc,nc->n", n_h, N[hit])], axis=1)
-    rgb = np.empty((height, width, 3))
-    rgb[rows, cols] = 0.5 * n_l + 0.5
-    hit_map = np.zeros((height, width), bool)
-    hit_map[rows, cols] = hit
-    _dilate(rgb, covered)
-    return BakeResult(rgb, covered, hit_map, overlap, float(cage), float(max_distance))
+    return n_l, hit
 
 
 def _exact_barycentrics(vertices, faces, prim, o, d) -> np.ndarray:
@@ -309,7 +339,7 @@ def _dilate(rgb: np.ndarray, covered: np.ndarray) -> None:
         return
     from scipy import ndimage
 
-    _, (iy, ix) = ndimage.distance_transform_edt(~covered, return_indices=True)
+    iy, ix = ndimage.distance_transform_edt(~covered, return_distances=False, return_indices=True)
     rgb[~covered] = rgb[iy[~covered], ix[~covered]]
 
 
@@ -329,7 +359,11 @@ def write_normal_map(path: str | Path, result: BakeResult) -> None:
         raise BakeError(f"{path}: a normal map is written as .png (8-bit, raw) or .exr (float)")
     # Nearest code, halves (a flat component: 127.5) up, so a flat texel is the usual (128, 128, 255)
     # whatever the last bit of its float: no code decodes to exactly 0 (2·c/255 − 1).
-    codes = np.floor(np.clip(result.rgb, 0.0, 1.0) * 255 + (0.5 + 1e-4)).clip(0, 255).astype(np.uint8)
-    h, w = codes.shape[:2]
+    h, w = result.rgb.shape[:2]
+    codes = np.empty((h, w, 3), np.uint8)
+    rows = max(1, _BAKE_CHUNK // w)
+    for i in range(0, h, rows):  # in bands of rows: float64 temporaries of the whole map would double it
+        band = np.clip(result.rgb[i:i + rows], 0.0, 1.0)
+        codes[i:i + rows] = np.floor(band * 255 + (0.5 + 1e-4)).clip(0, 255)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         png.Writer(w, h, greyscale=False, bitdepth=8).write(f, codes.reshape(h, w * 3))

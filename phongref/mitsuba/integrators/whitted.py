@@ -21,6 +21,8 @@ summed mod 2²⁴), formed in drjit's ``UInt32``.
 
 from __future__ import annotations
 
+import threading
+
 __all__ = ["sample_whitted"]
 
 _LABEL_MODULUS = 1 << 24
@@ -90,6 +92,15 @@ def _spawn(si_p, si_n, direction, mi, dr):
     return mi.Ray3f(si_p + si_n * mag, direction)
 
 
+def _check_ray_tree(integrator, samples, depth, rays, live, previous):
+    """The native renderer's :func:`~phongref.native.whitted.check_ray_tree`, with Mitsuba's bytes per ray."""
+    from phongref.memory import MITSUBA_BYTES_PER_WHITTED_RAY
+    from phongref.native.whitted import check_ray_tree
+
+    check_ray_tree(getattr(integrator, "source", ""), integrator.max_depth, integrator.min_weight, samples,
+                   depth, rays, live, previous, MITSUBA_BYTES_PER_WHITTED_RAY, max_live=None)
+
+
 def sample_whitted(integrator, scene, ray, active):
     """``(L, valid, aovs)`` of the camera rays ``ray`` by Whitted ray tracing (module doc)."""
     import drjit as dr
@@ -111,6 +122,7 @@ def sample_whitted(integrator, scene, ray, active):
     terms = {} if integrator.term_names else None  # the camera hit's local terms (depth 0)
     subtrees = [dr.zeros(mi.Color3f, width), dr.zeros(mi.Color3f, width)]  # reflected, transmitted
     first_valid = mi.Bool(False)
+    rays_made = width  # the trees' rays so far, for _check_ray_tree
 
     def add_to_subtree(value, branch):
         # Each ray's gain to its camera sample's reflected (branch 0) or transmitted subtree.
@@ -138,10 +150,17 @@ def sample_whitted(integrator, scene, ray, active):
             if depth == 0:
                 first_obj, first_seen = obj, seen
         R, wr, T, wt = _children(integrator, si, bsdf, rays.d, valid, dr, mi)
-        parts = []
+        kept = []
         for direction, weight, branch in ((R, wr, 0), (T, wt, 1)):
             carried = dr.max(weight * w)
             keep = dr.compress((carried > 0) & (carried >= integrator.min_weight))
+            kept.append((direction, weight, branch, keep))
+        # Refused before the next depth is gathered if the tree outgrows its budget or the memory.
+        made = sum(dr.width(keep) for *_, keep in kept)
+        _check_ray_tree(integrator, width, depth + 1, rays_made, made, dr.width(sample))
+        rays_made += made
+        parts = []
+        for direction, weight, branch, keep in kept:
             if dr.width(keep) == 0:
                 continue
             size = dr.width(rays.o)
@@ -178,8 +197,13 @@ def sample_whitted(integrator, scene, ray, active):
     return mi.Spectrum(L), True, aovs
 
 
+_COUNTS_LOCK = threading.Lock()
+
+
 def _sample_scalar(integrator, scene, ray, active, dr, mi):
     """The same, one ray at a time (scalar variants): a stack of (ray, weight, path, depth)."""
+    from phongref.native.whitted import ray_budget
+
     labels = integrator.label_lights >= 0
     background = integrator.background
     L = mi.Color3f(0.0)
@@ -189,6 +213,9 @@ def _sample_scalar(integrator, scene, ray, active, dr, mi):
     subtrees = [mi.Color3f(0.0), mi.Color3f(0.0)]  # reflected, transmitted
     first_valid = False
     stack = [(mi.Ray3f(ray), mi.Color3f(1.0), 1, 0)]
+    # The ray budget of the native renderer, over the samples this integrator has traced so far.
+    seen_samples, seen_rays = getattr(integrator, "_tree_counts", (0, 0))
+    made, budget = 1, ray_budget(seen_samples + 1) - seen_rays
     while stack:
         rays, w, path, depth = stack.pop()
         if depth > integrator.max_depth:
@@ -218,10 +245,18 @@ def _sample_scalar(integrator, scene, ray, active, dr, mi):
         if not valid:
             continue
         R, wr, T, wt = _children(integrator, si, bsdf, rays.d, valid, dr, mi)
+        pushed = len(stack)
         for direction, weight, branch in ((T, wt, 1), (R, wr, 0)):
             child = w * weight
             if dr.max(child) > 0 and dr.max(child) >= integrator.min_weight:
                 stack.append((_spawn(si.p, si.n, direction, mi, dr), child, path * 2 + branch, depth + 1))
+        new = len(stack) - pushed
+        if made + new > budget:  # the render's trees outgrow their budget (the stack bounds the memory)
+            _check_ray_tree(integrator, seen_samples + 1, depth + 1, seen_rays + made, new, new)
+        made += new
+    with _COUNTS_LOCK:  # Mitsuba's scalar render calls sample() from several threads
+        seen_samples, seen_rays = getattr(integrator, "_tree_counts", (0, 0))
+        integrator._tree_counts = (seen_samples + 1, seen_rays + made)
     aovs = []
     if labels:
         aovs = [mi.Float(first_obj), mi.Float(tree % _LABEL_MODULUS)] + [

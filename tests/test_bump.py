@@ -138,12 +138,27 @@ def test_native_equals_mitsubas_bumpmap(tmp_path, objects):
      "objects[0].shading", "use shading = \"phong\""),
     ({"bitmap": "RAMP"}, {"type": "rectangle", "material": "m", "transform": [{"scale": [-1.0, 1.0, 1.0]}]},
      "objects[0].transform", "mirror"),
+    # Issue 18: beyond what float32 resolves alike in both renderers (max_rel 0.99 at 1e6).
+    ({"procedural": "sine", "amplitude": 1e6}, None, "materials.m.bump.amplitude", "must be <= 100, got 1e+06"),
+    ({"procedural": "noise", "amplitude": -101.0}, None, "materials.m.bump.amplitude", "must be >= -100, got -101"),
+    ({"bitmap": "RAMP", "scale": 1e6}, None, "materials.m.bump.scale", "must be <= 100, got 1e+06"),
+    ({"procedural": "sine", "frequency": 1000.0}, None, "materials.m.bump.frequency[0]", "must be <= 256, got 1000"),
+    ({"procedural": "sine", "seed": 3}, None, "materials.m.bump.seed",
+     "unknown key (known here: amplitude, frequency, procedural)"),
+    ({"bitmap": "RAMP", "tiling": [1000.0, 1.0]}, None, "materials.m.bump.tiling",
+     "(5x3) at tiling [1000, 1] puts 5000 texels in a unit of uv, more than the 4096"),
 ])
 def test_bad_bump_maps_are_one_error_naming_the_key(ramp, bump, obj, key, words):
     bump = {k: (ramp if v == "RAMP" else v) for k, v in bump.items()}
     with pytest.raises(SceneError) as info:
         scene([obj or {"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}], bump)
     assert info.value.key == key and words in str(info.value) and "\n" not in str(info.value), str(info.value)
+
+
+def test_bumps_at_their_bounds_are_accepted(ramp):
+    sphere = [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "m"}]
+    assert scene(sphere, {"procedural": "sine", "amplitude": -100.0, "frequency": 256.0}).materials["m"].bump.scale == -100
+    assert scene(sphere, {"bitmap": ramp, "scale": 100.0}).materials["m"].bump.scale == 100
 
 
 # ----------------------------------------------------------------------------- procedural heights

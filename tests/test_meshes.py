@@ -30,8 +30,12 @@ def write(path, text):
 
 
 def one_line_error(path_or_source, call):
-    """call() raises MeshError, a PhongrefError, in one line naming the source; returns the message."""
-    with pytest.raises(MeshError) as info:
+    """call() raises MeshError, a PhongrefError, in one line naming the source; returns the message.
+
+    Nothing else may be said on the way (a numpy warning would be a second line).
+    """
+    with pytest.raises(MeshError) as info, warnings.catch_warnings():
+        warnings.simplefilter("error")
         call()
     message = str(info.value)
     assert isinstance(info.value, PhongrefError)
@@ -377,7 +381,29 @@ BAD_OBJ = {
     "nan_vertex": ("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "line 1: the vertex (0, 0, nan) is not finite"),
     "inf_vertex": ("v 0 0 0\nv 1 0 inf\nv 0 1 0\nf 1 2 3\n", "line 2: the vertex (1, 0, inf) is not finite"),
     "huge_vertex": ("v 0 0 0\nv 1e39 0 0\nv 0 1 0\nf 1 2 3\n", "too large for float32"),
-    "zero_normal": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n", "line 4: the vertex normal has zero"),
+    "zero_normal": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n", "line 4: the vertex normal (0, 0, 0) is zero"),
+    # A hostile pass (issue 18): an index beyond int64 was an OverflowError traceback; a normal too short
+    # for float32 was said to be of zero length.
+    "huge_index": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n",
+                   "line 4: vertex index '99999999999999999999' is out of range (a mesh file of at most 256 MiB "
+                   "holds fewer vertices)"),
+    "huge_negative_uv_index": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/-99999999999999999999 3/1\n",
+                               "line 5: texture coordinate index '-99999999999999999999' is out of range"),
+    "index_of_5000_digits": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 " + "9" * 5000 + "\n",
+                             "line 4: vertex index '9999999999999999999999999999999999999...' is out of range"),
+    "tiny_normal": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1e-300 0 1e-300\nf 1//1 2//1 3//1\n",
+                    "line 4: the vertex normal (1e-300, 0, 1e-300) is too short for float32 (its largest component "
+                    "is 1e-300; float32's smallest normal number is 1.18e-38)"),
+    "normal_beyond_float32": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1e39\nf 1//1 2//1 3//1\n",
+                              "line 4: the vertex normal (0, 0, 1e+39) is too large for float32"),
+    "fractional_index": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2.5 3\n", "line 4: '2.5' is not a vertex index"),
+    "nul_bytes": ("\0" * 100, "not a text OBJ file (byte 0 is NUL)"),
+    "vertex_with_a_word": ("v 0 0 0 1 extra\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "line 1: 'extra' is not a number"),
+    "normal_of_4": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1 0\nf 1//1 2//1 3//1\n",
+                    "line 4: a vertex normal needs 3 components, got 4"),
+    "uv_of_4": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0 0 0\nf 1/1 2/1 3/1\n",
+                "line 4: a texture coordinate has at most 3 components (u v w), got 4"),
+    "only_other_statements": ("o thing\ng group\nusemtl red\n", "the mesh has no faces (the file has no v or f lines)"),
     "nan_normal": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 nan 1\nf 1//1 2//1 3//1\n", "normal (0, nan, 1) is not finite"),
     "empty": ("", "the mesh has no faces (the file is empty)"),
     "no_faces": ("v 0 0 0\nv 1 0 0\n", "no faces (the file has 2 vertices but no faces)"),
@@ -401,17 +427,73 @@ PLY_HEAD = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty 
 FACE_HEAD = "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
 BAD_PLY = {
     "index_out_of_range": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n",
-                           "face 0: vertex index 5 is out of range (the file has 3 vertices)"),
+                           "line 13 (face 0): vertex index 5 is out of range (the file has 3 vertices)"),
     "negative_index": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n", "vertex index -1 is out of range"),
     "nan_vertex": (PLY_HEAD + FACE_HEAD + "0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n", "vertex 1 (nan, 0, 0) is not finite"),
     "empty": ("", "cannot read as PLY"),
     "not_ply": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "cannot read as PLY"),
     "no_faces": (PLY_HEAD + "end_header\n0 0 0\n1 0 0\n0 1 0\n", "no faces"),
     "truncated": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n", "truncated"),
-    "two_corner_face": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "face 0 has 2 vertices"),
+    "two_corner_face": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "line 13 (face 0) has 2 vertices"),
     "zero_normal": (PLY_HEAD.replace("float z\n", "float z\nproperty float nx\nproperty float ny\nproperty float nz\n")
                     + FACE_HEAD + "0 0 0 0 0 1\n1 0 0 0 0 0\n0 1 0 0 0 1\n3 0 1 2\n",
                     "vertex 1: the normal (0, 0, 0) is zero"),
+    # A hostile pass (issue 18): each was accepted and read wrong, or answered with the wrong words.
+    "fractional_index": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n3 0 1.9 2\n",
+                         "line 13 (face 0): vertex_indices: '1.9' is not a whole number (declared int in the header)"),
+    "uchar_beyond_255": (PLY_HEAD.replace("float x", "uchar x") + FACE_HEAD + "300 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+                         "line 10 (vertex 0): x: 300 does not fit the header's uchar (0..255)"),
+    "normal_without_nz": (PLY_HEAD.replace("float z\n", "float z\nproperty float nx\nproperty float ny\n") + FACE_HEAD
+                          + "0 0 0 0 0\n1 0 0 0 0\n0 1 0 0 0\n3 0 1 2\n",
+                          "the PLY vertex element has nx, ny but not nz: a normal needs all three"),
+    "u_without_v": (PLY_HEAD.replace("float z\n", "float z\nproperty float u\n") + FACE_HEAD
+                    + "0 0 0 0\n1 0 0 0\n0 1 0 0\n3 0 1 2\n", "has u but not v: a uv needs both"),
+    "count_below_the_body": (PLY_HEAD.replace("vertex 3", "vertex 2") + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+                             "line 12 (face 0): 3 values where the header's properties take 1: the header's counts "
+                             "(2 vertex, 1 face) may not match the body"),
+    "faces_beyond_the_count": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 2 1 0\n",
+                               "line 14: more rows than the header declares (3 vertex, 1 face): a count is too small"),
+    "negative_count": (PLY_HEAD.replace("vertex 3", "vertex -3") + FACE_HEAD + "0 0 0\n",
+                       "line 3: element vertex: the count '-3' is negative"),
+    "fractional_count": (PLY_HEAD.replace("vertex 3", "vertex 2.5") + FACE_HEAD, "the count '2.5' is not a whole number"),
+    "element_without_count": (PLY_HEAD.replace("vertex 3", "vertex") + FACE_HEAD,
+                              "line 3: expected 'element NAME COUNT', got 'element vertex'"),
+    "property_without_name": (PLY_HEAD.replace("float z", "float") + FACE_HEAD,
+                              "line 6: expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'"),
+    "middle_endian": (PLY_HEAD.replace("ascii", "binary_middle_endian") + FACE_HEAD,
+                      "line 2: unknown PLY format 'binary_middle_endian' (PLY has ascii, binary_little_endian, "
+                      "binary_big_endian)"),
+    "version_2": (PLY_HEAD.replace("1.0", "2.0") + FACE_HEAD, "line 2: PLY version '2.0'; phongref reads PLY 1.0"),
+    "unknown_type": (PLY_HEAD.replace("float y", "quad y") + FACE_HEAD, "line 5: property y: unknown type 'quad'"),
+    "float_list_length": (PLY_HEAD + FACE_HEAD.replace("uchar int", "float int"),
+                          "a list's length type must be an integer type, got float"),
+    "float_indices": (PLY_HEAD + FACE_HEAD.replace("uchar int", "uchar float") + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+                      "the PLY face property vertex_indices is a list of float; it must be a list of integers"),
+    "list_coordinate": (PLY_HEAD.replace("property float x", "property list uchar float x") + FACE_HEAD
+                        + "1 0 0 0\n1 1 0 0\n1 0 1 0\n3 0 1 2\n", "the PLY vertex property x is a list"),
+    "huge_index": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n3 0 1 99999999999999999999\n",
+                   "line 13 (face 0): vertex_indices: '99999999999999999999' is out of range (declared int in the header)"),
+    "index_beyond_int": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3000000000\n",
+                         "vertex_indices: 3000000000 does not fit the header's int (-2147483648..2147483647)"),
+    "list_shorter_than_its_length": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n",
+                                     "line 13 (face 0): vertex_indices says 4 values, the row has 3 after it"),
+    "huge_count": (PLY_HEAD.replace("vertex 3", "vertex 99999999999999999999") + FACE_HEAD + "0 0 0\n",
+                   "line 3: element vertex 99999999999999999999: the file is truncated or the count is wrong"),
+    "not_a_number": (PLY_HEAD + FACE_HEAD + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n",
+                     "line 11 (vertex 1): y: 'zero' is not a number"),
+    "float32_overflow": (PLY_HEAD + FACE_HEAD + "0 0 0\n1e39 0 0\n0 1 0\n3 0 1 2\n",
+                         "vertex 1 (1e+39, 0, 0) is too large for float32"),
+    "normal_too_short": (PLY_HEAD.replace("float z\n", "float z\nproperty double nx\nproperty double ny\nproperty double nz\n")
+                         + FACE_HEAD + "0 0 0 1e-300 0 1e-300\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n",
+                         "vertex 0: the normal (1e-300, 0, 1e-300) is too short for float32 (its largest component is "
+                         "1e-300; float32's smallest normal number is 1.18e-38)"),
+    "unknown_header_line": (PLY_HEAD.replace("element vertex", "elements vertex") + FACE_HEAD,
+                            "line 3: 'elements vertex 3' is not a PLY header line"),
+    "property_before_element": ("ply\nformat ascii 1.0\nproperty float x\nend_header\n",
+                                "line 3: a property before any element"),
+    "no_end_header": (PLY_HEAD, "cannot read as PLY: the file has no end_header line"),
+    "blank_row": (PLY_HEAD + FACE_HEAD + "0 0 0\n\n1 0 0\n0 1 0\n3 0 1 2\n",
+                  "line 11 (vertex 1): 0 values where the header's properties take 3"),
 }
 
 
@@ -424,10 +506,34 @@ def test_bad_ply_files_raise_one_line_naming_the_file(tmp_path, case):
     assert expected in message, message
 
 
-def test_binary_ply_with_mixed_polygons_is_refused_clearly(tmp_path):
-    path = write_ply_binary(tmp_path / "mixed.ply", [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)],
-                            [[0, 1, 2], [0, 1, 2, 3]])
-    assert "same number of corners" in one_line_error(path, lambda: meshes.load_mesh(path))
+@pytest.mark.parametrize("tail, words", [
+    (b"\n", "the PLY body has 1 bytes after its last element: the header's counts (3 vertex, 1 face) do not cover"),
+    (-1, "the PLY file is truncated: it ends in face 0 of 1 (the header declares 3 vertex, 1 face)"),
+    (-40, "line 3: element vertex 3: the file is truncated or the count is wrong"),
+])
+def test_binary_ply_whose_body_does_not_match_its_header(tmp_path, tail, words):
+    path = write_ply_binary(tmp_path / "t.ply", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [[0, 1, 2]])
+    data = path.read_bytes()
+    path.write_bytes(data + tail if isinstance(tail, bytes) else data[:tail])
+    assert words in one_line_error(path, lambda: meshes.load_mesh(path))
+
+
+def test_binary_ply_list_longer_than_the_file(tmp_path):
+    path = write_ply_binary(tmp_path / "t.ply", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [[0, 1, 2]])
+    data = bytearray(path.read_bytes())
+    data[-13] = 200  # the face's length byte: 200 indices, 12 bytes of them left
+    path.write_bytes(bytes(data))
+    assert "truncated: it ends in face 0 of 1" in one_line_error(path, lambda: meshes.load_mesh(path))
+
+
+@pytest.mark.parametrize("endian", ["<", ">"])
+def test_binary_ply_with_triangles_and_quads_reads_every_face(tmp_path, endian):
+    # Lists of several lengths are read row by row: the quad becomes the fan (0 2 3), (0 3 4).
+    square = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (2, 0, 0)]
+    path = write_ply_binary(tmp_path / "mixed.ply", square, [[0, 1, 2], [1, 4, 2, 3], [3, 0, 2]], endian)
+    m = load_quietly(path)
+    np.testing.assert_array_equal(m.faces, [[0, 1, 2], [1, 4, 2], [1, 2, 3], [3, 0, 2]])
+    np.testing.assert_array_equal(m.polygons, [0, 1, 1, 2])
 
 
 def test_file_problems_raise_one_line_naming_the_file(tmp_path, monkeypatch):
@@ -440,7 +546,10 @@ def test_file_problems_raise_one_line_naming_the_file(tmp_path, monkeypatch):
     assert "unknown mesh format (no extension" in one_line_error(bare, lambda: meshes.load_mesh(bare))
     folder = tmp_path / "folder.obj"
     folder.mkdir()
-    assert "not a regular file" in one_line_error(folder, lambda: meshes.load_mesh(folder))
+    assert "a directory, not a mesh file" in one_line_error(folder, lambda: meshes.load_mesh(folder))
+    bare_folder = tmp_path / "folder"
+    bare_folder.mkdir()
+    assert "a directory, not a mesh file" in one_line_error(bare_folder, lambda: meshes.load_mesh(bare_folder))
     binary = tmp_path / "binary.obj"
     binary.write_bytes(b"v 0 0 0\n\xff\xfe\n")
     assert "not a text OBJ file" in one_line_error(binary, lambda: meshes.load_mesh(binary))
@@ -754,3 +863,62 @@ def test_doctests():
     with np.printoptions(precision=8, suppress=False, floatmode="maxprec", legacy=False, linewidth=75):
         result = doctest.testmod(meshes, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 2 and result.failed == 0
+
+
+# ----------------------------------------------------------- self-intersection (issue 18)
+
+
+def edge_crosses(p, q, tri) -> bool:
+    """Whether the segment p–q passes through the triangle (Möller–Trumbore in float64, written out)."""
+    a, b, c = (np.asarray(x, np.float64) for x in tri)
+    d = np.asarray(q, np.float64) - p
+    e1, e2 = b - a, c - a
+    h = np.cross(d, e2)
+    det = e1 @ h
+    if abs(det) < 1e-300:
+        return False
+    s = p - a
+    u = (s @ h) / det
+    qv = np.cross(s, e1)
+    v = (d @ qv) / det
+    t = (e2 @ qv) / det
+    return bool(u >= 0 and v >= 0 and u + v <= 1 and 0 < t < 1)
+
+
+def faces_cross(mesh, k, m) -> bool:
+    v = mesh.vertices.astype(np.float64)
+    fk, fm = v[mesh.faces[k]], v[mesh.faces[m]]
+    return any(edge_crosses(fk[i], fk[(i + 1) % 3], fm) for i in range(3)) or \
+        any(edge_crosses(fm[i], fm[(i + 1) % 3], fk) for i in range(3))
+
+
+@pytest.mark.parametrize("amplitude", [-1.2, 1.5])
+def test_a_sphere_displaced_through_its_centre_is_found_to_cross_itself(amplitude):
+    from phongref.scene import ProceduralHeight
+
+    # sin·sin of amplitude > 1 pushes part of a unit sphere through its centre (the issue's −3: 6 flips).
+    mesh = meshes.displace(meshes.uv_sphere(16, 32), ProceduralHeight("sine", (4.0, 2.0)), amplitude)
+    found = meshes.self_intersection(mesh)
+    assert found is not None and faces_cross(mesh, *found)
+    vk, vm = mesh.vertices[mesh.faces[found[0]]], mesh.vertices[mesh.faces[found[1]]]
+    assert not (vk[:, None, :] == vm[None, :, :]).all(axis=-1).any()  # not neighbours: no shared position
+
+
+def gently_displaced_sphere():
+    from phongref.scene import ProceduralHeight
+
+    return meshes.displace(meshes.uv_sphere(32, 64), ProceduralHeight("noise", (8.0, 4.0), 7), 0.05)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: meshes.uv_sphere(16, 32), meshes.torus, meshes.icosphere, lambda: meshes.cylinder(caps=True), meshes.grid,
+    gently_displaced_sphere,
+])
+def test_surfaces_that_do_not_cross_themselves_are_not_reported(make):
+    assert meshes.self_intersection(make()) is None
+
+
+def test_the_utah_teapots_spout_and_handle_pass_into_its_body():
+    t = meshes.teapot(6)
+    found = meshes.self_intersection(t)
+    assert found is not None and faces_cross(t, *found)

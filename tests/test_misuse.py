@@ -732,3 +732,66 @@ def test_ctrl_c_after_a_mitsuba_render_is_still_a_keyboard_interrupt():
               "    print('interrupted cleanly')\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "interrupted cleanly" in proc.stdout, (proc.returncode, proc.stderr[-2000:])
+
+
+# --- issue 18: accepted means correct, one clear message for every bad input ----------------------
+
+
+def dim_mirror_showing_a_lamp(**render):
+    """A mirror of kr = 1e-5 fills the view; behind the camera a lamp of ki = 10 fills its reflection."""
+    return parse_scene({
+        "render": {"width": 16, "height": 12, "integrator": "whitted", "max_depth": 2, **render},
+        "camera": {"origin": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0], "up": [0.0, 1.0, 0.0], "fov": 20.0},
+        "materials": {"mirror": {"kr": 1e-5}, "lamp": {"ki": 10.0}},
+        "objects": [{"type": "rectangle", "material": "mirror",
+                     "transform": [{"scale": 10.0}, {"translate": [0.0, 0.0, -5.0]}]},
+                    {"type": "sphere", "center": [0.0, 0.0, 10.0], "radius": 5.0, "material": "lamp"}]})
+
+
+def test_whitteds_default_traces_every_child_however_little_it_carries():
+    # Every pixel is the lamp seen in the mirror: kr·ki = 1e-5·10 = 1e-4 (the mirror itself is black).
+    # The old default min_weight = 1e-4 dropped that child: a black image, 1e-4 from the exact sum.
+    from phongref.mitsuba import render_mitsuba
+    from phongref.native import render
+
+    exact = np.float32(1e-5) * np.float32(10.0)
+    scene = dim_mirror_showing_a_lamp()
+    assert scene.render.min_weight == 0.0
+    for image in (render(scene), render_mitsuba(scene)):
+        np.testing.assert_allclose(image, exact, rtol=1e-6)
+    cut = dim_mirror_showing_a_lamp(min_weight=1e-4)  # the cut, asked for, drops it in both renderers
+    assert render(cut).max() == 0.0 and render_mitsuba(cut).max() == 0.0
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["bake", "bake_high#0", "bake_low#0", "-o", "n.png", "--cage", "-1"], "--cage: must be a finite distance > 0, got '-1'"),
+    (["bake", "bake_high#0", "bake_low#0", "-o", "n.png", "--cage", "0"], "--cage: must be a finite distance > 0, got '0'"),
+    (["bake", "bake_high#0", "bake_low#0", "-o", "n.png", "--max-distance", "-1"], "--max-distance: must be a finite distance >= 0"),
+    (["bake", "bake_high", "bake_low", "-o", "n.png"], "bake_high: a setup, not a mesh file; name its mesh object: bake_high#0"),
+    (["bake", "phong", "bake_low#0", "-o", "n.png"], "phong: a setup with no mesh object, not a mesh file"),
+])
+def test_bake_arguments_are_refused_by_their_own_rule(argv, words, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = run(argv, capsys)
+    assert rc == 2 and words in err and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "n.png").exists()
+
+
+@pytest.mark.parametrize("name, text, words", [
+    ("huge.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n",
+     "line 4: vertex index '99999999999999999999' is out of range"),
+    ("middle.ply", "ply\nformat binary_middle_endian 1.0\nelement vertex 3\nend_header\n",
+     "line 2: unknown PLY format 'binary_middle_endian'"),
+    ("frac.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                 "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1.9 2\n",
+     "line 13 (face 0): vertex_indices: '1.9' is not a whole number"),
+])
+def test_a_bad_mesh_file_is_one_line_and_exit_2(name, text, words, tmp_path, capsys):
+    (tmp_path / name).write_text(text)
+    scene = copy.deepcopy(BASE)
+    scene["objects"] = [{"type": "mesh", "material": "m", "file": name}]
+    path = write(tmp_path, scene)
+    rc, _, err = run(["render", str(path), "-o", str(tmp_path / "out.png")], capsys)
+    line = one_error_line(err)
+    assert rc == 2 and f"{path}: objects[0].file: {tmp_path / name}: {words}" in line, line
+    assert not (tmp_path / "out.png").exists()

@@ -199,7 +199,7 @@ def test_bitmap_dataclass_holds_linear_data(bitmap):
     np.testing.assert_allclose(tex.data[1, 2], linear(1, 2), atol=1e-7)
 
 
-@pytest.mark.parametrize("scale", [4.0, 10.0, 100.0])
+@pytest.mark.parametrize("scale", [4.0, 10.0, 64.0])  # 64: 4096 texels per unit of uv, the bound
 def test_a_finely_tiled_bitmap_still_agrees_with_mitsuba_within_its_scaled_threshold(scale):
     # The renderers' float32 uvs differ by ~1e-7; a bitmap at scale·W texels per unit of uv turns that
     # into up to ~1e-7·scale·W of a texel step: the threshold grows with it, and says so.
@@ -239,3 +239,110 @@ def test_an_rgba_exr_texture_is_linear_rgb_with_alpha_ignored(tmp_path):
     OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, {"RGBA": data}).write(str(path))
     tex = scene({"Od": {"bitmap": str(path), "filter": "nearest"}}).materials["m"].Od
     np.testing.assert_array_equal(tex.data, data[..., :3])  # linear: no decode
+
+
+# --- issue 18: texel values held to the limits of the keys they feed; sizes float32 resolves -------
+
+
+def write_exr(path, data):
+    import OpenEXR
+
+    OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
+                 {"RGB": np.asarray(data, np.float32)}).write(str(path))
+    return path
+
+
+def texels_with(value, row=1, col=2, channel=1, shape=(3, 4)):
+    data = np.full((*shape, 3), 0.5, np.float32)
+    data[row, col, channel] = value
+    return data
+
+
+@pytest.mark.parametrize("field, value, words", [
+    ("Od", 3e38, "texel (row 1, column 2) green is 3e+38: must be <= 1e+06 (the limit of Od, texture or constant)"),
+    ("Od", 1e30, "texel (row 1, column 2) green is 1e+30: must be <= 1e+06 (the limit of Od"),
+    ("ki", 1.5e6, "texel (row 1, column 2) green is 1.5e+06: must be <= 1e+06 (the limit of ki"),
+    ("kd", 1e7, "texel (row 1, column 2) green is 1e+07: must be <= 1e+06 (the limit of kd"),
+    ("Os", float("nan"), "texel (row 1, column 2) green is nan: a texture's values must be finite"),
+    ("ks", float("inf"), "texel (row 1, column 2) green is inf: a texture's values must be finite"),
+    ("Od", -0.25, "texel (row 1, column 2) green is -0.25: must be >= 0"),
+])
+def test_exr_texels_beyond_their_keys_limits_are_refused_naming_the_texel(tmp_path, field, value, words):
+    # An Od texture of 3e38 rendered 2355 inf pixels natively (a numpy overflow warning only) and
+    # 2679 in Mitsuba; 1e30 rendered to 8e29 although a constant Od is limited to 1e6.
+    path = write_exr(tmp_path / "t.exr", texels_with(value))
+    with pytest.raises(SceneError) as info:
+        scene({field: {"bitmap": str(path)}})
+    message = str(info.value)
+    assert info.value.key == f"materials.m.{field}.bitmap" and f"{path}: {words}" in message, message
+    assert "\n" not in message
+
+
+def test_exr_texels_at_the_limit_render_finite_in_both_renderers(tmp_path):
+    import warnings
+
+    path = write_exr(tmp_path / "t.exr", np.full((2, 2, 3), 1e6, np.float32))
+    s = scene({"Od": {"bitmap": str(path)}, "kd": {"bitmap": str(path)}, "ks": 0.0}, size=(24, 18), spp=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow on the way
+        native = render_samples(s).samples
+    assert np.isfinite(native).all() and np.isfinite(render_mitsuba_samples(s).samples).all()
+
+
+@pytest.mark.parametrize("key", ["bump", "normal_map"])
+def test_height_and_normal_map_texels_lie_in_zero_one(tmp_path, key):
+    path = write_exr(tmp_path / "t.exr", texels_with(2.0, channel=2))
+    value = {"bitmap": str(path), "scale": 0.1} if key == "bump" else {"bitmap": str(path)}
+    with pytest.raises(SceneError) as info:
+        scene({key: value})
+    assert info.value.key == f"materials.m.{key}.bitmap" and "texel (row 1, column 2) blue is 2: must be <= 1" \
+        in str(info.value), str(info.value)
+
+
+def write_raw_png(path, width, height, rows=b""):
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows))
+                     + chunk(b"IEND", b""))
+    return path
+
+
+@pytest.mark.parametrize("width, height", [(0, 4), (4, 0)])
+def test_a_png_without_texels_is_refused_in_words(tmp_path, width, height):
+    path = write_raw_png(tmp_path / "empty.png", width, height, b"\0" * max(width, height))
+    with pytest.raises(SceneError) as info:
+        scene({"Od": {"bitmap": str(path)}})
+    assert f"{path}: a PNG of {width}x{height} texels: it holds none" in str(info.value), str(info.value)
+
+
+def test_a_truncated_png_says_what_pypng_found(tmp_path):
+    path = write_raw_png(tmp_path / "cut.png", 4, 4, b"\0" * 52)
+    path.write_bytes(path.read_bytes()[:-30])
+    with pytest.raises(SceneError) as info:
+        scene({"Od": {"bitmap": str(path)}})
+    assert "not a readable PNG image (FormatError: End of file" in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("value, key, words", [
+    ({"checkerboard": {"scale": 101.0}}, "materials.m.Od.checkerboard.scale[0]", "must be <= 100, got 101"),
+    ({"checkerboard": {"scale": [1.0, 1e6]}}, "materials.m.Od.checkerboard.scale[1]", "must be <= 100"),
+])
+def test_checkerboard_scales_beyond_float32s_cells_are_refused(value, key, words):
+    # At 1e6 cells per unit of uv: 123 edge flips and SSIM 0.87 against Mitsuba.
+    with pytest.raises(SceneError) as info:
+        scene({"Od": value})
+    assert info.value.key == key and words in str(info.value), str(info.value)
+
+
+def test_bitmaps_beyond_4096_texels_per_unit_of_uv_are_refused(tmp_path):
+    path = write_exr(tmp_path / "t.exr", np.full((4, 64, 3), 0.5))  # 64 wide: 64.1 x 64 texels
+    assert scene({"Od": {"bitmap": str(path), "scale": [64.0, 1.0]}}).materials["m"].Od.scale == (64.0, 1.0)
+    with pytest.raises(SceneError) as info:
+        scene({"Od": {"bitmap": str(path), "scale": [64.1, 1.0]}})
+    assert info.value.key == "materials.m.Od.scale" and "(64x4) at scale [64.1, 1] puts 4102.4 texels in a " \
+        "unit of uv, more than the 4096" in str(info.value), str(info.value)

@@ -158,3 +158,167 @@ def test_cli_usage_errors_exit_2(argv, tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "error" in err[0]
     assert not (tmp_path / "x.png").exists()
+
+
+# --- issue 18: the lists of known keys are the parser's own table ------------------------------
+
+
+def _png(path, rgb):
+    import numpy as np
+    import png
+
+    png.from_array(np.array([list(rgb) * 2] * 2, np.uint8), "RGB").save(str(path))
+    return str(path)
+
+
+def _mesh_file(path):
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n")
+    return str(path)
+
+
+# Each kind of table of TABLE_KEYS: where it sits in a scene, a minimal valid table, and a valid
+# value for every key the minimal table leaves out (a key paired with keys it excludes, "drop").
+def _examples(tmp_path):
+    grey, flat = _png(tmp_path / "grey.png", (100, 150, 200)), _png(tmp_path / "flat.png", (128, 128, 255))
+    obj = _mesh_file(tmp_path / "tri.obj")
+    rect = {"type": "rectangle", "material": "m"}
+    return {
+        "scene": ([], BASE, {"description": "d", "render": {}, "ambient": 0.1, "lights": [],
+                             "depth_cue": {"colour": 0.5, "near": 1.0, "far": 9.0}}),
+        "render": (["render"], {"integrator": "whitted"},
+                   {"width": 16, "height": 12, "spp": 4, "background": 0.1, "shadows": False, "max_depth": 2,
+                    "min_weight": 1e-3}),
+        "camera": (["camera"], BASE["camera"], {}),
+        "point light": (["lights", 0], BASE["lights"][0], {"attenuation": "inverse_square"}),
+        "directional light": (["lights", 0], {"type": "directional", "intensity": 1.0, "direction": [0, 0, -1]}, {}),
+        "depth_cue": (["depth_cue"], {"colour": 0.5, "near": 1.0, "far": 9.0}, {"s_near": 0.9, "s_far": 0.1}),
+        "material": (["materials", "m"], {}, {
+            "ki": 0.1, "ka": 0.1, "kd": 0.5, "ks": 0.2, "n": 9.0, "Od": [1.0, 0.5, 0.5], "Os": 1.0, "lobe": "blinn",
+            "bump": {"procedural": "sine"}, "normal_map": flat, "kr": 0.1, "kt": 0.1, "ior": 1.5, "fresnel": True}),
+        "checkerboard texture": (["materials", "m", "Od"], {"checkerboard": {}}, {}),
+        "checkerboard": (["materials", "m", "Od", "checkerboard"], {},
+                         {"colour0": 0.5, "colour1": [0.1, 0.2, 0.3], "scale": 4.0}),
+        "bitmap texture": (["materials", "m", "Od"], {"bitmap": grey},
+                           {"filter": "nearest", "wrap": "clamp", "scale": 2.0}),
+        "bitmap bump": (["materials", "m", "bump"], {"bitmap": grey},
+                        {"scale": 0.1, "filter": "bilinear", "wrap": "mirror", "tiling": 2.0}),
+        "sine height": (["materials", "m", "bump"], {"procedural": "sine"}, {"frequency": 4.0, "amplitude": 0.01}),
+        "noise height": (["materials", "m", "bump"], {"procedural": "noise"},
+                         {"frequency": 4.0, "amplitude": 0.01, "seed": 3}),
+        "normal map": (["materials", "m", "normal_map"], {"bitmap": flat},
+                       {"filter": "nearest", "wrap": "clamp", "tiling": 2.0}),
+        "sphere": (["objects", 0], BASE["objects"][0], {}),
+        "rectangle": (["objects", 0], rect, {"transform": [{"translate": [0, 0, -1]}]}),
+        "mesh": (["objects", 0], {"type": "mesh", "material": "m", "file": obj},
+                 {"shading": "flat", "generate": ({"kind": "grid"}, "file"),
+                  "displace": {"procedural": "sine", "amplitude": 0.01},
+                  "transform": [{"scale": 2.0}]}),
+        "scale step": (["objects", 0, "transform", 0], {"scale": 2.0}, {}),
+        "rotate step": (["objects", 0, "transform", 0], {"rotate": [1, 0, 0], "angle": 10.0}, {}),
+        "translate step": (["objects", 0, "transform", 0], {"translate": [0, 0, 1]}, {}),
+    }, rect
+
+
+def _place(where, table, rect):
+    import copy
+
+    data = copy.deepcopy(BASE)
+    if not where:
+        return copy.deepcopy(table)
+    if where[:2] == ["objects", 0] and len(where) > 2:  # a transform step: on a rectangle
+        data["objects"] = [dict(rect, transform=[table])]
+        return data
+    if where[-1] == "checkerboard":  # inside a checkerboard texture
+        data["materials"]["m"]["Od"] = {"checkerboard": table}
+        return data
+    node = data
+    for k in where[:-1]:
+        node = node[k]
+    node[where[-1]] = table
+    return data
+
+
+def test_every_key_a_table_lists_is_accepted_and_the_lists_cover_the_parser(tmp_path):
+    import warnings
+
+    from phongref import parse_scene
+    from phongref.scene.parse import TABLE_KEYS
+
+    examples, rect = _examples(tmp_path)
+    assert set(examples) == set(TABLE_KEYS)
+    for kind, (where, minimal, values) in examples.items():
+        assert set(minimal) | set(values) == set(TABLE_KEYS[kind]), kind
+        for key in TABLE_KEYS[kind]:
+            table = dict(minimal)
+            if key in values:
+                value = values[key]
+                if isinstance(value, tuple):  # it replaces a key it excludes
+                    value, drop = value
+                    table.pop(drop)
+                table[key] = value
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # kr with the local integrator, fresnel with kr...
+                parse_scene(_place(where, table, rect), "<keys>")  # every listed key is accepted
+
+
+def test_an_unknown_key_names_every_key_its_table_accepts(tmp_path):
+    import warnings
+
+    from phongref import parse_scene
+    from phongref.scene.parse import TABLE_KEYS
+
+    examples, rect = _examples(tmp_path)
+    for kind, (where, minimal, _) in examples.items():
+        with pytest.raises(SceneError) as info, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            parse_scene(_place(where, {**minimal, "zzz": 1}, rect), "<keys>")
+        assert info.value.key.endswith("zzz"), (kind, str(info.value))
+        assert info.value.problem == f"unknown key (known here: {', '.join(sorted(TABLE_KEYS[kind]))})", kind
+
+
+def test_a_material_names_bump_and_normal_map_and_a_mesh_displace_among_its_keys():
+    # The lists used to be the keys read so far: a misspelt key never listed bump, normal_map or displace.
+    data = mutate(["materials", "m", "bumpp"], 0.1)
+    with pytest.raises(SceneError) as info:
+        from phongref import parse_scene
+
+        parse_scene(data)
+    assert "bump" in info.value.problem.split("(known here: ")[1].split(", ")
+    assert "normal_map" in info.value.problem
+    data = mutate(["objects", 0], {"type": "mesh", "material": "m", "generate": {"kind": "grid"}, "displac": {}})
+    with pytest.raises(SceneError, match=r"objects\[0\]\.displac: unknown key \(known here: displace, file, "):
+        parse_scene(data)
+
+
+def _displaced(amplitude):
+    return mutate(["objects", 0], {"type": "mesh", "material": "m",
+                                   "generate": {"kind": "uv_sphere", "rings": 16, "segments": 32},
+                                   "displace": {"procedural": "sine", "frequency": [4.0, 2.0], "amplitude": amplitude}})
+
+
+def test_a_displacement_beyond_half_the_meshs_diagonal_is_refused():
+    from phongref import parse_scene
+
+    # amplitude 1e6 gave 547 edge flips against Mitsuba; the unit sphere's diagonal is 2·√3.
+    with pytest.raises(SceneError) as info:
+        parse_scene(_displaced(1e6))
+    assert info.value.key == "objects[0].displace.amplitude"
+    assert f"must be at most 0.5 of the mesh's bounding-box diagonal ({3 ** 0.5:.6g}), got 1e+06" in info.value.problem
+    from phongref.errors import SceneWarning
+
+    with pytest.warns(SceneWarning, match="passes through itself"):  # at the bound: accepted, and it crosses
+        assert parse_scene(_displaced(-3 ** 0.5)).objects[0].triangle_count > 0
+
+
+def test_a_displaced_surface_that_passes_through_itself_is_warned_about_by_key():
+    import warnings
+
+    from phongref import parse_scene
+    from phongref.errors import SceneWarning
+
+    with pytest.warns(SceneWarning, match=r"<scene>: objects\[0\]\.displace: the displaced surface passes through "
+                                          r"itself \(faces \d+ and \d+ cross\)"):
+        parse_scene(_displaced(-1.2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        parse_scene(_displaced(0.05))

@@ -34,8 +34,8 @@ Conventions
   range (the file has 8 vertices)`` or ``torus: tube: must be less than radius
   (1), got 1.5``.
 
-Why OBJ is not read with trimesh
---------------------------------
+Why OBJ and PLY are not read with trimesh
+-----------------------------------------
 trimesh (checked: 5.2.5) cannot keep an OBJ file's order and its per-corner
 data at once. ``trimesh.load(path, process=False, maintain_order=True)`` keeps
 the vertex order, but where faces give normals or uvs it gives a position used
@@ -44,18 +44,22 @@ drops the vertices after the last one a face uses; it silently ignores normals
 that only some corners have; it splits the mesh at every ``usemtl`` (and
 ``force="mesh"`` then joins the parts in reverse order, each repeating all the
 vertices); and ``force="mesh"`` discards the file's normals altogether. So OBJ
-is read here, with the rules of :func:`load_mesh`. PLY is decoded by trimesh's
-PLY reader (header, ASCII and binary bodies), taking the raw elements without
-its ``load_ply`` post-processing, which drops unreferenced vertices and
-reorders or splits vertices by uv (``fix_texture``), triangulates quads out of
-order and indexes uvs by faces before checking the indices.
+is read here, with the rules of :func:`load_mesh`. So is PLY: trimesh's
+``load_ply`` drops unreferenced vertices, reorders or splits vertices by uv
+(``fix_texture``), triangulates quads out of order and indexes uvs by faces
+before checking the indices; and its decoder casts text values to the
+header's types without a word (an index of 1.9 becomes 1, a ``uchar`` of 300
+becomes 44), reads any format line as little-endian binary and cannot read
+binary lists of several lengths. phongref's PLY reader is strict: the three
+formats of PLY 1.0, every type known, counts whole and within the body, every
+text value a number of its declared type and range, and every row, list and
+byte accounted for.
 """
 
 from __future__ import annotations
 
 import functools
 import inspect
-import io
 import math
 import os
 import warnings
@@ -66,11 +70,13 @@ from pathlib import Path
 
 import numpy as np
 
+from phongref.elementary import asin, sincos
 from phongref.errors import PhongrefError
 
 __all__ = [
     "GENERATORS",
     "displace",
+    "self_intersection",
     "MAX_FILE_BYTES",
     "MAX_TRIANGLES",
     "Mesh",
@@ -317,11 +323,8 @@ def _zero_area(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 def _unit_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The angle between unit vectors, acos(a·b) in drjit's cancellation-free form."""
     dot = np.einsum("ij,ij->i", a, b)
-    return np.where(
-        dot >= 0.0,
-        2.0 * np.arcsin(np.minimum(np.linalg.norm(a - b, axis=1) * 0.5, 1.0)),
-        np.pi - 2.0 * np.arcsin(np.minimum(np.linalg.norm(a + b, axis=1) * 0.5, 1.0)),
-    )
+    half = asin(np.minimum(np.linalg.norm(np.where((dot >= 0.0)[:, None], a - b, a + b), axis=1) * 0.5, 1.0))
+    return np.where(dot >= 0.0, 2.0 * half, np.pi - 2.0 * half)
 
 
 def angle_weighted_normals(vertices, faces) -> np.ndarray:
@@ -407,6 +410,8 @@ def load_mesh(path: str | os.PathLike) -> Mesh:
     source = os.fspath(path)
     p = Path(source)
     suffix = p.suffix.lower()
+    if p.is_dir():
+        raise MeshError(source, "a directory, not a mesh file")
     if suffix not in _FORMATS:
         what = f"extension '{p.suffix}'" if p.suffix else "no extension"
         raise MeshError(source, f"unknown mesh format ({what}; phongref reads .obj and .ply)")
@@ -558,6 +563,8 @@ def _read_obj(data: bytes, source: str) -> _Raw:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise MeshError(source, f"not a text OBJ file (byte {exc.start} is not UTF-8)") from None
+    if "\0" in text:  # valid UTF-8, but no text file holds it
+        raise MeshError(source, f"not a text OBJ file (byte {data.index(0)} is NUL)")
     positions: list[float] = []
     position_line: list[int] = []
     texcoords: list[float] = []
@@ -577,8 +584,13 @@ def _read_obj(data: bytes, source: str) -> _Raw:
     def index(token: str, count: int, what: str, lineno: int) -> int:
         try:
             i = int(token)
-        except ValueError:
-            raise MeshError(source, f"line {lineno}: {_show(token)} is not a {what} index") from None
+        except ValueError:  # also a number beyond int()'s 4300 digits
+            if not token.lstrip("+-").isdecimal():
+                raise MeshError(source, f"line {lineno}: {_show(token)} is not a {what} index") from None
+            i = _MAX_OBJ_INDEX + 1
+        if abs(i) > _MAX_OBJ_INDEX:  # no file phongref reads holds that many: say so before numpy overflows
+            most = f"a mesh file of at most {MAX_FILE_BYTES // 2**20} MiB holds fewer {_PLURAL[what]}"
+            raise MeshError(source, f"line {lineno}: {what} index {_show(token)} is out of range ({most})")
         if i > 0:
             return i - 1
         if i < 0 and count + i >= 0:
@@ -608,15 +620,23 @@ def _read_obj(data: bytes, source: str) -> _Raw:
             if len(parts) < 4:
                 raise MeshError(source, f"line {start}: a vertex needs 3 coordinates")
             positions += (number(parts[1], start), number(parts[2], start), number(parts[3], start))
+            for extra in parts[4:]:  # a w, or a colour: numbers that are not used
+                number(extra, start)
             position_line.append(start)
         elif keyword == "vt":
             if len(parts) < 2:
                 raise MeshError(source, f"line {start}: a texture coordinate needs at least u")
+            if len(parts) > 4:
+                raise MeshError(source, f"line {start}: a texture coordinate has at most 3 components "
+                                        f"(u v w), got {len(parts) - 1}")
             texcoords += (number(parts[1], start), number(parts[2], start) if len(parts) > 2 else 0.0)
+            if len(parts) > 3:
+                number(parts[3], start)
             texcoord_line.append(start)
         elif keyword == "vn":
-            if len(parts) < 4:
-                raise MeshError(source, f"line {start}: a vertex normal needs 3 components")
+            if len(parts) != 4:
+                raise MeshError(source, f"line {start}: a vertex normal needs 3 components, "
+                                        f"got {len(parts) - 1}")
             normals += (number(parts[1], start), number(parts[2], start), number(parts[3], start))
             normal_line.append(start)
         elif keyword == "f":
@@ -635,7 +655,7 @@ def _read_obj(data: bytes, source: str) -> _Raw:
             sizes.append(len(parts) - 1)
             face_line.append(start)
     if not sizes:
-        what = ("is empty" if not position_line
+        what = ("is empty" if not text.strip() else "has no v or f lines" if not position_line
                 else f"has {_counted(len(position_line), 'vertex')} but no faces")
         raise MeshError(source, f"the mesh has no faces (the file {what})")
     sizes_a = np.array(sizes, dtype=np.int64)
@@ -675,10 +695,12 @@ def _read_obj(data: bytes, source: str) -> _Raw:
         name = "texture coordinate" if column == 1 else "vertex normal"
         _check_finite(source, values[used], [lines[i] for i in used], name)
         if column == 2:
+            unusable = used[~_usable_normals(values[used])]
+            if len(unusable):
+                k = unusable[0]
+                raise MeshError(source, f"line {lines[k]}: the vertex normal {_fmt(values[k])} "
+                                        f"{_normal_problem(values[k])}")
             length = np.linalg.norm(values, axis=1)
-            zero = used[length[used] == 0.0]
-            if len(zero):
-                raise MeshError(source, f"line {lines[zero[0]]}: the vertex normal has zero length")
             values = values / np.where(length > 0.0, length, 1.0)[:, None]
             result_n = values[idx]
         else:
@@ -687,6 +709,8 @@ def _read_obj(data: bytes, source: str) -> _Raw:
 
 
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: Larger OBJ indices are out of range in any file phongref reads (and would overflow int64).
+_MAX_OBJ_INDEX = MAX_FILE_BYTES
 
 
 def _first_bad(values: np.ndarray) -> tuple[int, str] | None:
@@ -717,111 +741,431 @@ def _show(token: str) -> str:
 # ------------------------------------------------------------------------- PLY
 
 _PLY_UV_NAMES = (("u", "v"), ("s", "t"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
+_PLY_NORMAL_NAMES = ("nx", "ny", "nz")
+#: PLY's property types (Turk's names and the sized ones) as numpy type codes.
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+#: The three PLY formats and their byte orders ("" for text).
+_PLY_FORMATS = {"ascii": "", "binary_little_endian": "<", "binary_big_endian": ">"}
+_STRUCT_CODES = {"i1": "b", "u1": "B", "i2": "h", "u2": "H", "i4": "i", "u4": "I", "f4": "f", "f8": "d"}
+
+
+@dataclass
+class _PlyProperty:
+    name: str
+    type: str  # the file's type name, e.g. "uchar"
+    count_type: str | None = None  # a list's length type; None for a single value
+
+
+@dataclass
+class _PlyElement:
+    name: str
+    count: int
+    line: int  # its header line
+    properties: list[_PlyProperty] = field(default_factory=list)
+    #: Per property: a single value's ``(count,)`` array, or a list's ``(lengths (count,), values)``.
+    values: dict = field(default_factory=dict)
+    first_line: int | None = None  # the file line of its first row (text PLY), for messages
+
+    def where(self, row: int) -> str:
+        """``"line 12 (face 3)"`` (text) or ``"face 3"`` (binary)."""
+        return (f"line {self.first_line + row} ({self.name} {row})" if self.first_line is not None
+                else f"{self.name} {row}")
+
+
+def _ply_header(data: bytes, source: str) -> tuple[list[_PlyElement], str, int, int]:
+    """The elements a PLY header declares, the byte order ("" for text), the body's offset, its lines.
+
+    Strict where trimesh's header reader is not: the format must be one of
+    the three PLY has, counts whole and not negative, every type known.
+    """
+    elements: list[_PlyElement] = []
+    order: str | None = None
+    pos, lineno = 0, 0
+    while True:
+        end = data.find(b"\n", pos)
+        if end < 0:
+            what = "is empty" if not data.strip() else "has no end_header line"
+            if lineno == 0 and not data.startswith(b"ply"):
+                what = "does not start with 'ply'"
+            raise MeshError(source, f"cannot read as PLY: the file {what}")
+        lineno += 1
+        raw, pos = data[pos:end].rstrip(b"\r"), end + 1
+        try:
+            line = raw.decode("ascii")
+        except UnicodeDecodeError:
+            raise MeshError(source, f"cannot read as PLY: header line {lineno} is not ASCII text") from None
+        words = line.split()
+        if lineno == 1:
+            if line.strip() != "ply":
+                raise MeshError(source, "cannot read as PLY: the file does not start with 'ply'")
+            continue
+        keyword = words[0] if words else ""
+
+        def bad(problem: str, lineno: int = lineno) -> MeshError:
+            return MeshError(source, f"line {lineno}: {problem}")
+
+        if keyword in ("comment", "obj_info"):
+            continue
+        if keyword == "end_header":
+            break
+        if keyword == "format":
+            if order is not None:
+                raise bad("a second format line")
+            if len(words) != 3 or words[1] not in _PLY_FORMATS:
+                got = words[1] if len(words) > 1 else ""
+                raise bad(f"unknown PLY format {_show(got)} (PLY has {', '.join(_PLY_FORMATS)})")
+            if words[2] != "1.0":
+                raise bad(f"PLY version {_show(words[2])}; phongref reads PLY 1.0")
+            order = _PLY_FORMATS[words[1]]
+        elif keyword == "element":
+            if order is None:
+                raise bad("an element before the format line")
+            if len(words) != 3:
+                raise bad(f"expected 'element NAME COUNT', got {_show(line.strip())}")
+            name, count = words[1], words[2]
+            if not count.isdecimal():
+                negative = count[0] == "-" and count[1:].isdecimal()
+                problem = "is negative" if negative else "is not a whole number"
+                raise bad(f"element {name}: the count {_show(count)} {problem}")
+            if any(e.name == name for e in elements):
+                raise bad(f"a second element {name!r}")
+            elements.append(_PlyElement(name, int(count), lineno))
+        elif keyword == "property":
+            if not elements:
+                raise bad("a property before any element")
+            e = elements[-1]
+            if len(words) == 3:
+                prop = _PlyProperty(words[2], words[1])
+            elif len(words) == 5 and words[1] == "list":
+                prop = _PlyProperty(words[4], words[3], words[2])
+                if prop.count_type in _PLY_TYPES and _PLY_TYPES[prop.count_type][0] == "f":
+                    raise bad(f"property {prop.name}: a list's length type must be an integer type, "
+                              f"got {prop.count_type}")
+            else:
+                raise bad(f"expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME', "
+                          f"got {_show(line.strip())}")
+            for t in (prop.type, prop.count_type):
+                if t is not None and t not in _PLY_TYPES:
+                    raise bad(f"property {prop.name}: unknown type {_show(t)} (PLY has "
+                              f"{', '.join(_PLY_TYPES)})")
+            if any(p.name == prop.name for p in e.properties):
+                raise bad(f"element {e.name} has a second property {prop.name!r}")
+            e.properties.append(prop)
+        else:
+            raise bad(f"{_show(line.strip())} is not a PLY header line (element, property, comment, "
+                      "obj_info, format or end_header)")
+    if order is None:
+        raise MeshError(source, "cannot read as PLY: the header has no format line")
+    for e in elements:
+        if e.count and not e.properties:
+            raise MeshError(source, f"line {e.line}: element {e.name} has {e.count} rows but no properties")
+    # Before reading: counts the body cannot hold (a typo, a huge number) are refused in a line.
+    left = len(data) - pos
+    for e in elements:
+        if order:
+            least = sum(np.dtype(_PLY_TYPES[p.count_type or p.type]).itemsize for p in e.properties)
+        else:
+            least = 2 * len(e.properties)  # a value and a separator each
+        if e.count * least > left + 1:
+            raise MeshError(source, f"line {e.line}: element {e.name} {e.count}: the file is truncated or "
+                                    f"the count is wrong ({e.count} {e.name} rows need at least "
+                                    f"{e.count * least} bytes; the body has {left} left)")
+        left -= e.count * least
+    return elements, order, pos, lineno
+
+
+def _ply_numbers(tokens: list[str], ply_type: str, element: _PlyElement, prop: str,
+                 row_of: Callable[[int], int], source: str) -> np.ndarray:
+    """Text values as the header's type declares them: whole numbers in the type's range, or float64."""
+    code = _PLY_TYPES[ply_type]
+    if code[0] == "f":
+        try:
+            return np.array(tokens, dtype=np.float64)
+        except ValueError:
+            k = next(i for i, s in enumerate(tokens) if not _parses(float, s))
+            raise MeshError(source, f"{element.where(row_of(k))}: {prop}: {_show(tokens[k])} is not a "
+                                    "number") from None
+    try:
+        values = np.array(tokens, dtype=np.int64)
+    except (ValueError, OverflowError):
+        k = next(i for i, s in enumerate(tokens) if not _parses(int, s) or abs(int(s)) >= 2**63)
+        problem = "is not a whole number" if not _parses(int, tokens[k]) else "is out of range"
+        raise MeshError(source, f"{element.where(row_of(k))}: {prop}: {_show(tokens[k])} {problem} "
+                                f"(declared {ply_type} in the header)") from None
+    info = np.iinfo(code)
+    outside = (values < info.min) | (values > info.max)
+    if outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        raise MeshError(source, f"{element.where(row_of(k))}: {prop}: {values[k]} does not fit the header's "
+                                f"{ply_type} ({info.min}..{info.max})")
+    return values
+
+
+def _ply_count(token: str, ply_type: str) -> int | None:
+    """A list's length as its (integer) type holds it, or None."""
+    try:
+        n = int(token)
+    except ValueError:
+        return None
+    info = np.iinfo(_PLY_TYPES[ply_type])
+    return n if info.min <= n <= info.max else None
+
+
+def _parses(kind: type, token: str) -> bool:
+    try:
+        kind(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _ply_text_body(elements: list[_PlyElement], body: bytes, header_lines: int, source: str) -> None:
+    """Fill each element's values from a text body: one row per line, every value as its type says."""
+    try:
+        lines = body.decode("ascii").splitlines()
+    except UnicodeDecodeError as exc:
+        raise MeshError(source, f"the PLY body is not ASCII text (byte {exc.start} of the body)") from None
+    cursor = 0
+    counts = ", ".join(f"{e.count} {e.name}" for e in elements)
+    for e in elements:
+        e.first_line = header_lines + 1 + cursor
+        rows = lines[cursor:cursor + e.count]
+        if len(rows) < e.count:
+            raise MeshError(source, f"the PLY file is truncated: the body ends after {len(rows)} of "
+                                    f"{e.count} {e.name} rows (the header declares {counts})")
+        cursor += e.count
+        tokens: dict[str, list[str]] = {p.name: [] for p in e.properties}
+        lengths: dict[str, list[int]] = {p.name: [] for p in e.properties if p.count_type}
+        want = len(e.properties)
+        mismatch = ("values where the header's properties take {}: the header's counts ({}) may not "
+                    "match the body")
+        if not lengths:  # no lists: every row the same number of values
+            flat = " ".join(rows).split()
+            if len(flat) != e.count * want:
+                k = next(i for i, r in enumerate(rows) if len(r.split()) != want)
+                raise MeshError(source, f"{e.where(k)}: {len(rows[k].split())} "
+                                        f"{mismatch.format(want, counts)}")
+            for j, p in enumerate(e.properties):
+                e.values[p.name] = _ply_numbers(flat[j::want], p.type, e, p.name, lambda k: k, source)
+            continue
+        for k, row in enumerate(rows):
+            fields = row.split()
+            i = 0
+            for p in e.properties:
+                if i >= len(fields):
+                    raise MeshError(source, f"{e.where(k)}: the row ends before its {p.name} "
+                                            f"({len(fields)} values; the header's counts ({counts}) may not "
+                                            "match the body)")
+                if p.count_type is None:
+                    tokens[p.name].append(fields[i])
+                    i += 1
+                    continue
+                n = _ply_count(fields[i], p.count_type)
+                if n is None:  # not a whole number of the count's type: the typed parse says why
+                    _ply_numbers([fields[i]], p.count_type, e, f"{p.name} (its length)",
+                                 lambda _, k=k: k, source)
+                items = fields[i + 1:i + 1 + int(n)]
+                if len(items) < n:
+                    raise MeshError(source, f"{e.where(k)}: {p.name} says {n} values, the row has "
+                                            f"{len(items)} after it")
+                tokens[p.name] += items
+                lengths[p.name].append(int(n))
+                i += 1 + int(n)
+            if i != len(fields):
+                raise MeshError(source, f"{e.where(k)}: {len(fields)} {mismatch.format(i, counts)}")
+        for p in e.properties:
+            if p.count_type is None:
+                e.values[p.name] = _ply_numbers(tokens[p.name], p.type, e, p.name, lambda k: k, source)
+            else:
+                ends = np.cumsum(lengths[p.name])
+                e.values[p.name] = (np.array(lengths[p.name], dtype=np.int64), _ply_numbers(
+                    tokens[p.name], p.type, e, p.name,
+                    lambda k, ends=ends: int(np.searchsorted(ends, k, side="right")), source))
+    extra = next((i for i in range(cursor, len(lines)) if lines[i].strip()), None)
+    if extra is not None:
+        raise MeshError(source, f"line {header_lines + 1 + extra}: more rows than the header declares "
+                                f"({counts}): a count is too small")
+
+
+def _ply_binary_body(elements: list[_PlyElement], body: bytes, order: str, source: str) -> None:
+    """Fill each element's values from a binary body (lists of one length read at once, others row by row)."""
+    import struct
+
+    offset = 0
+    counts = ", ".join(f"{e.count} {e.name}" for e in elements)
+
+    def truncated(e: _PlyElement, row: int) -> MeshError:
+        return MeshError(source, f"the PLY file is truncated: it ends in {e.name} {row} of {e.count} "
+                                 f"(the header declares {counts})")
+
+    for e in elements:
+        codes = [(_PLY_TYPES[p.count_type] if p.count_type else None, _PLY_TYPES[p.type])
+                 for p in e.properties]
+        # Row 0's list lengths give a fixed record; it holds if every row has them (all triangles).
+        record, position = [], offset
+        for j, (count_code, code) in enumerate(codes):
+            if count_code is None:
+                record.append((f"v{j}", order + code))
+                position += np.dtype(code).itemsize
+                continue
+            if e.count == 0:
+                n = 0
+            elif position + np.dtype(count_code).itemsize > len(body):
+                raise truncated(e, 0)
+            else:
+                n = int(np.frombuffer(body, order + count_code, 1, position)[0])
+            record += [(f"n{j}", order + count_code), (f"v{j}", order + code, (n,))]
+            position += np.dtype(count_code).itemsize + n * np.dtype(code).itemsize
+        dtype = np.dtype(record)
+        fixed = None
+        if offset + e.count * dtype.itemsize <= len(body):
+            fixed = np.frombuffer(body, dtype, e.count, offset)
+            uniform = all((fixed[f"n{j}"] == dtype[f"v{j}"].shape[0]).all()
+                          for j, (c, _) in enumerate(codes) if c is not None)
+            if not uniform:
+                fixed = None
+        if fixed is not None:
+            offset += e.count * dtype.itemsize
+            for j, p in enumerate(e.properties):
+                values = fixed[f"v{j}"]
+                if p.count_type is None:
+                    e.values[p.name] = values.astype(_PLY_TYPES[p.type])
+                else:
+                    e.values[p.name] = (np.full(e.count, values.shape[1], np.int64),
+                                        values.reshape(-1).astype(_PLY_TYPES[p.type]))
+            continue
+        # Lists of several lengths (triangles and quads): row by row.
+        formats = [(order + _STRUCT_CODES[c] if c else None, _STRUCT_CODES[v]) for c, v in codes]
+        singles = {p.name: [] for p in e.properties}
+        lengths = {p.name: [] for p in e.properties if p.count_type}
+        for k in range(e.count):
+            for p, (count_format, value_code) in zip(e.properties, formats, strict=True):
+                try:
+                    n = 1
+                    if count_format is not None:
+                        (n,) = struct.unpack_from(count_format, body, offset)
+                        offset += struct.calcsize(count_format)
+                        lengths[p.name].append(n)
+                    fmt = f"{order}{n}{value_code}"
+                    singles[p.name] += struct.unpack_from(fmt, body, offset)
+                    offset += struct.calcsize(fmt)
+                except struct.error:
+                    raise truncated(e, k) from None
+        for p in e.properties:
+            values = np.array(singles[p.name], dtype=_PLY_TYPES[p.type])
+            e.values[p.name] = (values if p.count_type is None
+                                else (np.array(lengths[p.name], dtype=np.int64), values))
+    if offset != len(body):
+        raise MeshError(source, f"the PLY body has {len(body) - offset} bytes after its last element: the "
+                                f"header's counts ({counts}) do not cover the file")
 
 
 def _read_ply(data: bytes, source: str) -> _Raw:
-    # trimesh's PLY decoder (header, ASCII and binary bodies) without its
-    # load_ply post-processing: that step indexes uvs by faces before any range
-    # check, triangulates quads out of order and, with its default
-    # fix_texture=True, drops unreferenced vertices and splits vertices by uv.
-    from trimesh.exchange import ply as trimesh_ply
-
-    stream = io.BytesIO(data)
-    try:
-        elements, is_ascii, _ = trimesh_ply._parse_header(stream)
-        if is_ascii:
-            trimesh_ply._ply_ascii(elements, stream)
-        else:
-            trimesh_ply._ply_binary(elements, stream)
-    except MemoryError:
-        raise
-    except Exception as exc:  # trimesh raises ValueError, KeyError, IndexError, struct errors...
-        text = " ".join(str(exc).split()) or type(exc).__name__
-        if text.startswith("PLY is unexpected length"):
-            text += (" (a truncated file, or a binary one whose faces do not all have the same"
-                     " number of corners, which trimesh cannot read)")
-        raise MeshError(source, f"cannot read as PLY: {text}") from None
-    vertex = elements.get("vertex")
-    if vertex is None or not vertex.get("length"):
+    # Read here, strictly: trimesh's decoder casts text values to the header's types without a word
+    # (1.9 → 1 as an index, a uchar 300 → 44), takes any format line for little-endian binary and
+    # cannot read binary lists of several lengths.
+    elements, order, offset, header_lines = _ply_header(data, source)
+    if order:
+        _ply_binary_body(elements, data[offset:], order, source)
+    else:
+        _ply_text_body(elements, data[offset:], header_lines, source)
+    by_name = {e.name: e for e in elements}
+    vertex = by_name.get("vertex")
+    if vertex is None or not vertex.count:
         raise MeshError(source, "the PLY file has no vertex element (or no vertices)")
-    n = int(vertex["length"])
-    vdata = vertex.get("data")
+    n = vertex.count
 
-    def column(element_data, name: str, length: int, element: str) -> np.ndarray | None:
-        try:
-            values = element_data[name]
-        except (KeyError, ValueError, TypeError, IndexError):
-            return None
-        values = np.asarray(values)
-        if values.dtype.names:
-            values = values[values.dtype.names[-1]]
-        if len(values) != length:
-            raise MeshError(source, f"the PLY file is truncated: {len(values)} of "
-                                    f"{_counted(length, element)}")
-        return values
+    def column(name: str) -> np.ndarray | None:
+        value = vertex.values.get(name)
+        if isinstance(value, tuple):
+            raise MeshError(source, f"the PLY vertex property {name} is a list; it must be a single value")
+        return value
 
-    xyz = [column(vdata, c, n, "vertex") for c in "xyz"]
-    if any(c is None for c in xyz):
-        raise MeshError(source, "the PLY vertex element lacks x, y or z")
-    positions = np.stack([c.reshape(n).astype(np.float64) for c in xyz], axis=1)
+    missing = [c for c in "xyz" if column(c) is None]
+    if missing:
+        raise MeshError(source, f"the PLY vertex element lacks {', '.join(missing)}")
+    positions = np.stack([column(c).astype(np.float64) for c in "xyz"], axis=1)
     bad = _first_bad(positions)
     if bad is not None:
         raise MeshError(source, f"vertex {bad[0]} {_fmt(positions[bad[0]])} {bad[1]}")
-    face = elements.get("face")
-    if face is None or not face.get("length"):
+    face = by_name.get("face")
+    if face is None or not face.count:
         raise MeshError(source, f"the mesh has no faces (the file has {_counted(n, 'vertex')} "
                                 "but no face element)")
-    m = int(face["length"])
-    lists = None
-    for name in ("vertex_indices", "vertex_index"):
-        lists = column(face.get("data"), name, m, "face")
-        if lists is not None:
-            break
-    if lists is None:
+    name = next((k for k in ("vertex_indices", "vertex_index") if k in face.values), None)
+    if name is None:
         raise MeshError(source, "the PLY face element has no vertex_indices list")
-    if lists.dtype == object:
-        polygons = [np.asarray(p, dtype=np.int64).reshape(-1) for p in lists]
-        sizes = np.array([len(p) for p in polygons], dtype=np.int64)
-        flat = np.concatenate(polygons) if polygons else np.zeros(0, np.int64)
-    else:
-        table = lists.reshape(m, -1).astype(np.int64)
-        sizes = np.full(m, table.shape[1], dtype=np.int64)
-        flat = table.reshape(-1)
+    prop = next(p for p in face.properties if p.name == name)
+    if prop.count_type is None or _PLY_TYPES[prop.type][0] == "f":
+        kind = "a single value" if prop.count_type is None else f"a list of {prop.type}"
+        raise MeshError(source, f"the PLY face property {name} is {kind}; it must be a list of integers")
+    sizes, flat = face.values[name]
+    flat = flat.astype(np.int64)
     if (sizes < 3).any():
         k = int(np.flatnonzero(sizes < 3)[0])
-        raise MeshError(source, f"face {k} has {sizes[k]} vertices; a face needs at least 3")
+        raise MeshError(source, f"{face.where(k)} has {sizes[k]} vertices; a face needs at least 3")
     _check_triangle_count(source, int((sizes - 2).sum()))
     bad = (flat < 0) | (flat >= n)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         f = int(np.searchsorted(np.cumsum(sizes), k, side="right"))
-        raise MeshError(source, f"face {f}: vertex index {flat[k]} is out of range "
+        raise MeshError(source, f"{face.where(f)}: vertex index {flat[k]} is out of range "
                                 f"(the file has {_counted(n, 'vertex')})")
     tri, polygon = _fan(sizes)
     corner_v = flat[tri]
     used = np.zeros(n, dtype=bool)
     used[corner_v] = True
     normals = None
-    nxyz = [column(vdata, c, n, "vertex") for c in ("nx", "ny", "nz")]
-    if all(c is not None for c in nxyz):
-        normals = np.stack([c.reshape(n).astype(np.float64) for c in nxyz], axis=1)
-        length = np.linalg.norm(normals, axis=1)
-        bad = used & ~(np.isfinite(length) & (length > 0.0))
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            raise MeshError(source, f"vertex {k}: the normal {_fmt(normals[k])} is "
-                                    f"{'zero' if length[k] == 0 else 'not finite'}")
+    given = [c for c in _PLY_NORMAL_NAMES if column(c) is not None]
+    if given and len(given) < 3:
+        lacking = [c for c in _PLY_NORMAL_NAMES if c not in given]
+        raise MeshError(source, f"the PLY vertex element has {', '.join(given)} but not "
+                                f"{', '.join(lacking)}: a normal needs all three")
+    if given:
+        normals = np.stack([column(c).astype(np.float64) for c in _PLY_NORMAL_NAMES], axis=1)
+        for k in np.flatnonzero(used & ~_usable_normals(normals)):
+            raise MeshError(source, f"vertex {k}: the normal {_fmt(normals[k])} "
+                                    f"{_normal_problem(normals[k])}")
     uvs = None
     for u_name, v_name in _PLY_UV_NAMES:
-        u, v = column(vdata, u_name, n, "vertex"), column(vdata, v_name, n, "vertex")
-        if u is not None and v is not None:
-            uvs = np.stack([u.reshape(n), v.reshape(n)], axis=1).astype(np.float64)
+        u, v = column(u_name), column(v_name)
+        if (u is None) != (v is None):
+            has, lacks = (u_name, v_name) if v is None else (v_name, u_name)
+            raise MeshError(source, f"the PLY vertex element has {has} but not {lacks}: a uv needs both")
+        if u is not None and uvs is None:
+            uvs = np.stack([u, v], axis=1).astype(np.float64)
             bad = _first_bad(uvs[used])
             if bad is not None:
                 k = int(np.flatnonzero(used)[bad[0]])
                 raise MeshError(source, f"vertex {k}: the uv {_fmt(uvs[k])} {bad[1]}")
-            break
     return _Raw(positions, corner_v, None, None, vertex_uv=uvs, vertex_n=normals, polygon=polygon)
+
+
+_FLOAT32_TINY = float(np.finfo(np.float32).tiny)
+
+
+def _usable_normals(normals: np.ndarray) -> np.ndarray:
+    """Rows that are finite, within float32's range, and long enough to normalise.
+
+    A normal must have a component of at least float32's smallest normal number: a shorter one
+    would be 0 or subnormal in float32 (and its squares underflow even in float64).
+    """
+    largest = np.abs(normals).max(axis=1)
+    return np.isfinite(normals).all(axis=1) & (largest >= _FLOAT32_TINY) & (largest <= _FLOAT32_MAX)
+
+
+def _normal_problem(normal: np.ndarray) -> str:
+    """Why a normal :func:`_usable_normals` refuses is unusable, in words."""
+    if not np.isfinite(normal).all():
+        return "is not finite"
+    if not normal.any():
+        return "is zero"
+    if np.abs(normal).max() > _FLOAT32_MAX:
+        return "is too large for float32"
+    return (f"is too short for float32 (its largest component is {np.abs(normal).max():.3g}; float32's "
+            f"smallest normal number is {_FLOAT32_TINY:.3g})")
 
 
 # --------------------------------------------------------------- built-in meshes
@@ -933,7 +1277,8 @@ def _angles(count: int) -> tuple[np.ndarray, np.ndarray]:
     """cos and sin of 2πk/count for k = 0..count, the last equal to the first."""
     k = np.arange(count + 1) % count
     a = 2.0 * np.pi * k / count
-    return np.cos(a), np.sin(a)
+    sin_a, cos_a = sincos(a)
+    return cos_a, sin_a
 
 
 def uv_sphere(rings: int = 16, segments: int = 32, radius: float = 1.0) -> Mesh:
@@ -958,7 +1303,7 @@ def uv_sphere(rings: int = 16, segments: int = 32, radius: float = 1.0) -> Mesh:
     radius = _length(gen, "radius", radius)
     _limit(gen, "rings, segments", 2 * segments * (rings - 1))
     theta = np.pi * np.arange(rings + 1) / rings
-    sin_t, cos_t = np.sin(theta), np.cos(theta)
+    sin_t, cos_t = sincos(theta)
     sin_t[[0, -1]] = 0.0
     cos_t[[0, -1]] = (1.0, -1.0)
     cos_p, sin_p = _angles(segments)
@@ -984,7 +1329,7 @@ def uv_sphere(rings: int = 16, segments: int = 32, radius: float = 1.0) -> Mesh:
 
 def _icosahedron() -> tuple[np.ndarray, np.ndarray]:
     """The 12 unit vertices (±1, ±φ, 0), (0, ±1, ±φ), (±φ, 0, ±1) normalised, and 20 outward faces."""
-    g = (1.0 + 5.0**0.5) / 2.0
+    g = (1.0 + math.sqrt(5.0)) / 2.0
     base = []
     for a in (-1.0, 1.0):
         for b in (-g, g):
@@ -1320,6 +1665,47 @@ def displace(mesh: Mesh, height, amplitude: float) -> Mesh:
               f"{height.frequency[1]:g}), amplitude={amplitude:g}{seed})")
     return Mesh(moved[inverse].astype(np.float32), mesh.faces, normals[inverse].astype(np.float32),
                 mesh.uvs, source, "angle-weighted")
+
+
+def self_intersection(mesh: Mesh) -> tuple[int, int] | None:
+    """Two faces of ``mesh`` that cross each other, ``(k, m)`` (an edge of face k passes through face m),
+    or None.
+
+    Vertices at the same position count as one (a sphere's seam and poles), and faces that share
+    one are not tested against each other. Each edge, less 1e-4 of its length at either end, is cast
+    against a BVH of the faces (float32, as both renderers intersect them); a hit on a face that
+    shares one of the edge's vertices is stepped over. Two non-coplanar triangles that cross have an
+    edge of one through the other, so every crossing of that kind is found.
+    """
+    from phongref.native.bvh import build_bvh
+
+    unique, inverse = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    faces = inverse.reshape(-1)[mesh.faces].astype(np.int64)
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    owner = np.tile(np.arange(len(faces)), 3)
+    ordered = np.sort(edges, axis=1)
+    _, first = np.unique(ordered[:, 0] * len(unique) + ordered[:, 1], return_index=True)  # each edge once
+    edges, owner = edges[first], owner[first]
+    p = unique.astype(np.float64)
+    a, d = p[edges[:, 0]], p[edges[:, 1]] - p[edges[:, 0]]
+    bvh = build_bvh(unique, faces)
+    margin = 1e-4
+    start = np.full(len(edges), margin)
+    todo = np.arange(len(edges))
+    for _ in range(16):  # stepping over the faces around an edge's ends
+        if not todo.size:
+            break
+        origin = (a[todo] + start[todo, None] * d[todo]).astype(np.float32)
+        t, prim, _, _ = bvh.intersect(origin, d[todo].astype(np.float32), (1.0 - margin) - start[todo])
+        hit = prim >= 0
+        todo, t, prim = todo[hit], t[hit], prim[hit]
+        shares = (faces[prim][:, :, None] == edges[todo][:, None, :]).any(axis=(1, 2))
+        if not shares.all():
+            k = int(np.flatnonzero(~shares)[0])
+            return int(owner[todo[k]]), int(prim[k])
+        start[todo] += t.astype(np.float64) + margin
+        todo = todo[start[todo] < 1.0 - margin]
+    return None
 
 
 #: The generators by kind name, as a scene file will name them.

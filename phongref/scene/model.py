@@ -115,7 +115,11 @@ class RenderSettings:
     max_depth: int = 5
     #: Whitted: a ray carrying less than this (its largest channel) is not traced (Hall and
     #: Greenberg's adaptive tree depth, 1983): it bounds the live rays per sample by 1/min_weight.
-    min_weight: float = 1e-4
+    #: Off by default, so that a reference is the exact sum to max_depth: a dropped child of weight w
+    #: loses w·L, and what its subtree brings back (L) is bounded by the scene's radiance, not by the
+    #: image's maximum (a dim room in whose glass a lamp of ki = 100 shows), so no w > 0 keeps every
+    #: loss within the comparison's 1e-5 of the maximum (1e-4 moved Fresnel glass by 6.8e-5 of it).
+    min_weight: float = 0.0
 
     @property
     def strata(self) -> int:
@@ -358,6 +362,8 @@ class MeshObject:
     #: ``(F,)`` int32 polygon of each triangle (consecutive fans), or None: every
     #: triangle its own polygon. Only the scanline rasterizer sees polygons.
     polygons: np.ndarray | None = None
+    #: The OBJ/PLY file the mesh was read from (None for a generator's mesh).
+    file: str | None = None
 
     @property
     def triangle_count(self) -> int:
@@ -381,6 +387,29 @@ class Scene:
     objects: tuple[Object, ...] = ()
     description: str = ""
     source: str = "<scene>"
+
+    def input_files(self) -> dict[str, str]:
+        """Every file this scene was read from: its path → what it is to the scene.
+
+        The scene file itself, each mesh file, and each bitmap (textures, bump
+        height maps, normal maps); a command must not write over any of them.
+        """
+        files: dict[str, str] = {}
+        if self.source and not self.source.startswith("<"):
+            files[self.source] = "the scene file"
+        for name, m in self.materials.items():
+            maps = {f"materials.{name}.{f}": tex for f, tex in m.textures.items()}
+            if m.bump is not None:
+                maps[f"materials.{name}.bump"] = m.bump.height
+            if m.normal_map is not None:
+                maps[f"materials.{name}.normal_map"] = m.normal_map
+            for key, tex in maps.items():
+                if isinstance(tex, Bitmap):
+                    files.setdefault(tex.path, f"the bitmap of {key}")
+        for i, obj in enumerate(self.objects):
+            if isinstance(obj, MeshObject) and obj.file:
+                files.setdefault(obj.file, f"the mesh file of objects[{i}]")
+        return files
 
     def with_render(self, **changes: Any) -> Scene:
         """A copy with render settings changed, validated like a file would be."""

@@ -67,11 +67,16 @@ _MISSING = object()
 
 
 class _Table:
-    """A TOML table being read: typed getters that know their key path."""
+    """A TOML table being read: typed getters that know their key path.
 
-    def __init__(self, data: Any, path: str, source: str) -> None:
+    ``kind`` names its entry of :data:`TABLE_KEYS`: the keys it may hold (None: any, as
+    the materials table, whose keys are names).
+    """
+
+    def __init__(self, data: Any, path: str, source: str, kind: str | None = None) -> None:
         self.path = path
         self.source = source
+        self.kind = kind
         if not isinstance(data, Mapping):
             raise self.error(None, f"must be a table, got {_type_name(data)}")
         self.data = data
@@ -89,6 +94,9 @@ class _Table:
         return key in self.data
 
     def raw(self, key: str, default: Any = _MISSING) -> Any:
+        # The parser reads only what TABLE_KEYS lists, so that the lists in messages are complete.
+        if self.kind is not None and key not in TABLE_KEYS[self.kind]:
+            raise AssertionError(f"{self.kind} reads {key!r}, which TABLE_KEYS[{self.kind!r}] lacks")
         self.used.add(key)
         if key not in self.data:
             if default is _MISSING:
@@ -162,20 +170,23 @@ class _Table:
             raise self.error(key, f"must be >= {MIN_LENGTH:g}, got {value:g}")
         return value
 
-    def table(self, key: str, default: Any = _MISSING) -> _Table:
-        return _Table(self.raw(key, default), self.key(key), self.source)
+    def table(self, key: str, default: Any = _MISSING, kind: str | None = None) -> _Table:
+        return _Table(self.raw(key, default), self.key(key), self.source, kind)
 
-    def tables(self, key: str) -> list[_Table]:
+    def tables(self, key: str, kind: str | None = None) -> list[_Table]:
         value = self.raw(key, [])
         if not isinstance(value, list):
             raise self.error(key, f"must be an array of tables, got {_type_name(value)}")
-        return [_Table(v, f"{self.key(key)}[{i}]", self.source) for i, v in enumerate(value)]
+        return [_Table(v, f"{self.key(key)}[{i}]", self.source, kind) for i, v in enumerate(value)]
 
     def finish(self) -> None:
-        """Reject keys nobody asked for (usually a typo)."""
-        unknown = [k for k in self.data if k not in self.used]
+        """Reject keys nobody asked for (usually a typo), listing every key this kind of table takes."""
+        known_keys = TABLE_KEYS[self.kind] if self.kind is not None else self.used
+        unknown = [k for k in self.data if k not in self.used and k not in known_keys]
+        if not unknown:
+            unknown = [k for k in self.data if k not in self.used]
         if unknown:
-            known = ", ".join(sorted(self.used)) or "none"
+            known = ", ".join(sorted(known_keys)) or "none"
             raise self.error(unknown[0], f"unknown key (known here: {known})")
 
 
@@ -222,6 +233,7 @@ def _check_triple(value: Any, table: _Table, key: str, minimum: float | None,
 
 
 def _parse_render(t: _Table) -> RenderSettings:
+    t.kind = "render"
     settings = RenderSettings(
         width=t.integer("width", RenderSettings.width, maximum=MAX_SIZE),
         height=t.integer("height", RenderSettings.height, maximum=MAX_SIZE),
@@ -248,6 +260,7 @@ def _parse_render(t: _Table) -> RenderSettings:
 
 
 def _parse_camera(t: _Table) -> Camera:
+    t.kind = "camera"
     cam = Camera(
         origin=t.vector("origin"),
         target=t.vector("target"),
@@ -285,6 +298,7 @@ def _parse_attenuation(t: _Table) -> Attenuation:
 
 def _parse_light(t: _Table) -> Light:
     kind = t.string("type", choices=("point", "directional"))
+    t.kind = f"{kind} light"
     intensity = t.rgb("intensity")
     light: Light
     if kind == "point":
@@ -296,6 +310,7 @@ def _parse_light(t: _Table) -> Light:
 
 
 def _parse_depth_cue(t: _Table) -> DepthCue:
+    t.kind = "depth_cue"
     cue = DepthCue(
         colour=t.rgb("colour"),
         near=t.number("near", maximum=MAX_COORD),
@@ -330,15 +345,16 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
     if len(kinds) != 1:
         raise tex.error(None, f"a texture must hold exactly one of {', '.join(TEXTURE_KINDS)}"
                         + (f" (got {', '.join(map(repr, tex.data))})" if tex.data else ""))
+    tex.kind = f"{kinds[0]} texture"
 
-    def scale_of(table: _Table):
+    def scale_of(table: _Table, maximum: float = MAX_COORD):
         value = table.raw("scale", [1.0, 1.0])
         if isinstance(value, int | float) and not isinstance(value, bool):
             value = [value, value]
         if not isinstance(value, list) or len(value) != 2:
             raise table.error("scale", f"must be an array of 2 numbers (u, v), got {_type_name(value)}"
                               + (f" of length {len(value)}" if isinstance(value, list) else ""))
-        out = tuple(_check_number(v, table, f"scale[{i}]", None, True, MAX_COORD)
+        out = tuple(_check_number(v, table, f"scale[{i}]", None, True, maximum)
                     for i, v in enumerate(value))
         for i, v in enumerate(out):
             if v < MIN_LENGTH:
@@ -346,16 +362,16 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
         return out
 
     if kinds[0] == "checkerboard":
-        sub = tex.table("checkerboard")
+        sub = tex.table("checkerboard", kind="checkerboard")
         if scalar:
             c0 = sub.number("colour0", 0.4, maximum=MAX_RADIANCE)
             c1 = sub.number("colour1", 0.2, maximum=MAX_RADIANCE)
         else:
             c0, c1 = sub.rgb("colour0", [0.4, 0.4, 0.4]), sub.rgb("colour1", [0.2, 0.2, 0.2])
-        out = Checkerboard(c0, c1, scale_of(sub))
+        out = Checkerboard(c0, c1, scale_of(sub, MAX_CHECKER_SCALE))
         sub.finish()
     else:
-        from phongref.scene.textures import load_texture
+        from phongref.scene.textures import check_texels, load_texture
 
         name = tex.string("bitmap")
         if not name.strip():
@@ -367,8 +383,11 @@ def _parse_texture(t: _Table, key: str, scalar: bool):
         scale = scale_of(tex)
         try:
             data = load_texture(path)
+            # Its texels stand for the constant the key would hold: the same limits.
+            check_texels(path, data, 0.0, MAX_RADIANCE, f" (the limit of {key}, texture or constant)")
         except PhongrefError as exc:
             raise tex.error("bitmap", str(exc)) from None
+        _check_texel_rate(tex, "scale", scale, data, path)
         out = Bitmap(str(path), data, filter_, wrap, scale)  # type: ignore[arg-type]
     tex.finish()
     return out
@@ -390,15 +409,50 @@ def _pair(table: _Table, key: str, default: list[float], minimum: float,
     return out  # type: ignore[return-value]
 
 
-#: The largest frequency of a procedural height (cycles per unit of uv).
-MAX_FREQUENCY = 4096.0
+#: The largest frequency of a procedural height (cycles per unit of uv), the noise lattice's bound:
+#: at 1000 the renderers part even for a gentle bump (amplitude 0.001: max_rel 0.15, bump_sine at
+#: 96x72x4), at 100 they agree for one of 0.01; bump_noise passes at 256. (A steep bump parts them
+#: at lower frequencies too: docs/scene-format.md, "Where two float32 renderers part".)
+MAX_FREQUENCY = 256.0
+#: The largest |amplitude| of a bump (its F = amplitude·h, or scale·h for a bitmap): bump_sine parts
+#: (max_rel 0.23) from 1500, bump_noise and a bitmap bump from 1e3–1e4; 100 keeps a margin of 10.
+MAX_BUMP = 100.0
+#: The largest checkerboard scale (cells per unit of uv): the renderers' float32 u·scale differ by
+#: ~1e-7·scale of a cell, so samples near cell edges fall on different sides (texture_checkerboard
+#: at 96x72x4: 0 flips at 200, 2 of the 3 allowed at 1000, 23 at 1e4); 100 keeps a margin of 10.
+MAX_CHECKER_SCALE = 100.0
+#: The largest |amplitude| of a displacement, over the mesh's bounding-box diagonal: a uv sphere
+#: (32 x 64, sine 4 x 2) displaced by 2.9 diagonals still compares (0 flips at 96x72x4), by 29 gives
+#: 91 flips; 0.5 keeps a margin of 6 (a surface that passes through itself is warned about).
+MAX_DISPLACEMENT = 0.5
+#: The most texels per unit of uv of a bitmap (``scale·W``, ``tiling·W``): the renderers' uvs differ
+#: by ~1e-7, so ~1e-7·rate of a texel; samples on label edges then part (edge_max_rel > 1e-3) from
+#: about 1e4 (a 64-texel map at scale 150–300); 4096 keeps a margin of 2.4 and reads every texture
+#: up to 4096 texels across at scale 1.
+MAX_TEXEL_RATE = 4096.0
+
+
+def _check_texel_rate(t: _Table, key: str, scale: tuple[float, float], data: np.ndarray, path: Path) -> None:
+    """``scale`` (or ``tiling``) times the image's size must stay within :data:`MAX_TEXEL_RATE`."""
+    height, width = data.shape[:2]
+    rate = max(scale[0] * width, scale[1] * height)
+    if rate > MAX_TEXEL_RATE:
+        raise t.error(key, f"{path} ({width}x{height}) at {key} [{scale[0]:g}, {scale[1]:g}] puts {rate:g} "
+                      f"texels in a unit of uv, more than the {MAX_TEXEL_RATE:g} that float32 uvs resolve "
+                      "alike in both renderers")
 #: Gradient noise wraps its lattice through a 256-entry permutation.
 MAX_NOISE_FREQUENCY = 256
 
 
+#: Why a height or normal map's texels must lie in [0, 1].
+_RAW_RANGE = {"height image": " (a height map holds h in [0, 1], as an 8-bit PNG does; scale sets the "
+                              "amplitude)",
+              "normal map": " (a normal map holds (n + 1)/2 of unit normals, in [0, 1])"}
+
+
 def _height_bitmap(t: _Table, b: _Table, what: str, allow_nearest: bool) -> Bitmap:
     """``bitmap = "file.png"`` with ``filter``, ``wrap``, ``tiling``, read raw (no sRGB decode)."""
-    from phongref.scene.textures import load_texture
+    from phongref.scene.textures import check_texels, load_texture
 
     name = b.string("bitmap")
     if not name.strip():
@@ -412,8 +466,10 @@ def _height_bitmap(t: _Table, b: _Table, what: str, allow_nearest: bool) -> Bitm
     tiling = _pair(b, "tiling", [1.0, 1.0], MIN_LENGTH, MAX_COORD)
     try:
         data = load_texture(path, raw=True)
+        check_texels(path, data, 0.0, 1.0, _RAW_RANGE[what])
     except PhongrefError as exc:
         raise b.error("bitmap", str(exc)) from None
+    _check_texel_rate(b, "tiling", tiling, data, path)
     return Bitmap(str(path), data, filter_, wrap, tiling)  # type: ignore[arg-type]
 
 
@@ -430,7 +486,8 @@ def _parse_bump(t: _Table) -> Bump:
                       f"or procedural ({' or '.join(map(repr, PROCEDURAL_HEIGHTS))})"
                       + (f"; got {' and '.join(kinds)}" if kinds else ""))
     if kinds[0] == "bitmap":
-        scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_COORD, False, MAX_COORD)
+        b.kind = "bitmap bump"
+        scale = _check_number(b.raw("scale", 1.0), b, "scale", -MAX_BUMP, False, MAX_BUMP)
         height: Bitmap | ProceduralHeight = _height_bitmap(t, b, "height image", allow_nearest=False)
     else:
         height, scale = _procedural(b)
@@ -438,10 +495,14 @@ def _parse_bump(t: _Table) -> Bump:
     return Bump(height, float(scale))
 
 
-def _procedural(b: _Table) -> tuple[ProceduralHeight, float]:
-    """``procedural = "sine" | "noise"``, ``frequency``, ``amplitude`` (and ``seed``) → height, amplitude."""
+def _procedural(b: _Table, bound: float = MAX_BUMP) -> tuple[ProceduralHeight, float]:
+    """``procedural = "sine" | "noise"``, ``frequency``, ``amplitude`` (and ``seed``) → height, amplitude.
+
+    ``bound``: the largest |amplitude|.
+    """
     kind = b.string("procedural", choices=PROCEDURAL_HEIGHTS)
-    amplitude = _check_number(b.raw("amplitude", 0.01), b, "amplitude", -MAX_COORD, False, MAX_COORD)
+    b.kind = f"{kind} height"
+    amplitude = _check_number(b.raw("amplitude", 0.01), b, "amplitude", -bound, False, bound)
     if kind == "noise":
         frequency = _pair(b, "frequency", [8.0, 8.0], 1.0, MAX_NOISE_FREQUENCY)
         for i, f in enumerate(frequency):
@@ -458,9 +519,9 @@ def _procedural(b: _Table) -> tuple[ProceduralHeight, float]:
 def _parse_normal_map(t: _Table) -> Bitmap:
     """``normal_map = "file.png"`` or ``{ bitmap = "file.png", filter, wrap, tiling }``, read raw."""
     if isinstance(t.data.get("normal_map"), str):
-        b = _Table({"bitmap": t.raw("normal_map")}, t.key("normal_map"), t.source)
+        b = _Table({"bitmap": t.raw("normal_map")}, t.key("normal_map"), t.source, "normal map")
     else:
-        b = t.table("normal_map")
+        b = t.table("normal_map", kind="normal map")
     from phongref.scene.textures import colour_planes
 
     out = _height_bitmap(t, b, "normal map", allow_nearest=True)
@@ -468,8 +529,9 @@ def _parse_normal_map(t: _Table) -> Bitmap:
     if colour_planes(out.path) != 3:
         raise b.error("bitmap", f"{out.path}: a greyscale image; a normal map needs three channels "
                       "(RGB = (n + 1)/2)")
-    n_l = 2.0 * out.data.astype(np.float64) - 1.0
-    short = np.linalg.norm(n_l, axis=-1) < 1e-3
+    band = max(1, (1 << 20) // out.data.shape[1])  # rows at a time: float64 copies of 8192² take 4 GiB
+    short = np.concatenate([np.linalg.norm(2.0 * out.data[i:i + band].astype(np.float64) - 1.0, axis=-1)
+                            < 1e-3 for i in range(0, out.data.shape[0], band)])
     if short.any():
         y, x = (int(i) for i in np.argwhere(short)[0])
         raise b.error("bitmap", f"{out.path}: texel (row {y}, column {x}) decodes to a zero-length normal "
@@ -505,6 +567,7 @@ def _coefficient(t: _Table, key: str) -> RGB:
 
 
 def _parse_material(name: str, t: _Table) -> Material:
+    t.kind = "material"
     def colour(key: str, default):
         return _parse_texture(t, key, False) if isinstance(t.data.get(key), dict) else t.rgb(key, default)
 
@@ -559,6 +622,7 @@ def _parse_transform(t: _Table) -> list[tuple[str, Any]]:
         if len(kinds) != 1:
             raise step.error(None, "must hold exactly one of scale, rotate, translate")
         kind = kinds[0]
+        step.kind = f"{kind} step"
         if kind == "scale":
             value = step.raw("scale")
             if isinstance(value, int | float) and not isinstance(value, bool):
@@ -604,6 +668,7 @@ def _parse_object(t: _Table, materials: Mapping[str, Material]) -> Object:
         raise t.error("type", f"{kind!r} ({RESERVED_OBJECT_TYPES[kind]}) is not supported yet; "
                       f"supported: {', '.join(OBJECT_TYPES)}")
     kind = t.string("type", choices=OBJECT_TYPES)
+    t.kind = kind
     material = t.string("material")
     if material not in materials:
         known = ", ".join(sorted(materials)) or "none defined"
@@ -632,6 +697,8 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
     try:
         if has_file:
             name = t.string("file")
+            if not name.strip():
+                raise t.error("file", "an empty file name; give the OBJ or PLY file's path")
             mesh = meshes.load_mesh(_scene_relative(t, name))
         else:
             gen = t.table("generate")
@@ -644,17 +711,29 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
             raise t.error("file", str(exc)) from None
         raise t.error(f"generate.{exc.key}" if exc.key else "generate", exc.problem) from None
     if t.has("displace"):
-        d = t.table("displace")
+        d = t.table("displace")  # its kind ("sine height", "noise height") follows its procedural
         if not d.has("procedural"):
             raise d.error("procedural", "a displacement needs a procedural height (\"sine\" or \"noise\")")
-        height, amplitude = _procedural(d)
+        height, amplitude = _procedural(d, bound=MAX_COORD)
         d.finish()
         if mesh.uvs is None:
             raise t.error("displace", f"{mesh.source} has no uvs: the height is a function of them")
+        lo, hi = mesh.bounds()
+        reach = MAX_DISPLACEMENT * float(norm(hi.astype(np.float64) - lo))
+        if abs(amplitude) > reach:
+            raise d.error("amplitude", f"must be at most {MAX_DISPLACEMENT:g} of the mesh's bounding-box "
+                          f"diagonal ({reach:.6g}), got {amplitude:g} (far larger ones part the two "
+                          "renderers' float32 hits)")
         try:
             mesh = meshes.displace(mesh, height, amplitude)
         except meshes.MeshError as exc:
             raise t.error("displace", exc.problem) from None
+        crossing = meshes.self_intersection(mesh)
+        if crossing is not None:
+            warnings.warn(f"{t.source}: {t.key('displace')}: the displaced surface passes through itself "
+                          f"(faces {crossing[0]} and {crossing[1]} cross): near the crossing the nearest hit "
+                          "is a tie that each renderer breaks its own way; lower the amplitude",
+                          SceneWarning, stacklevel=4)
     steps = _parse_transform(t)
     matrix = np.asarray(compose(steps), dtype=np.float64)
     vertices = transform_points(matrix, mesh.vertices.astype(np.float64))
@@ -668,11 +747,39 @@ def _parse_mesh(t: _Table, material: str) -> MeshObject:
         raise t.error("transform", f"moves the mesh beyond ±{MAX_COORD:g} (float32 would lose it)")
     return MeshObject(vertices=vertices.astype(np.float32), faces=mesh.faces.astype(np.int32),
                       normals=normals.astype(np.float32), uvs=mesh.uvs, material=material, shading=shading,
-                      source=str(mesh.source), steps=tuple(steps), polygons=mesh.polygons)
+                      source=str(mesh.source), steps=tuple(steps), polygons=mesh.polygons,
+                      file=str(_scene_relative(t, name)) if has_file else None)
 
 
 #: The keys of a scene file's top level.
 TOP_LEVEL_KEYS = ("description", "render", "camera", "ambient", "lights", "depth_cue", "materials", "objects")
+
+#: Every key each kind of table accepts: the one list the parser reads from (reading a key its
+#: table's list lacks is a programming error) and that an "unknown key" message prints. A table of
+#: objects, lights, textures, heights or transform steps takes its kind from its type.
+TABLE_KEYS: dict[str, tuple[str, ...]] = {
+    "scene": TOP_LEVEL_KEYS,
+    "render": ("width", "height", "spp", "background", "shadows", "integrator", "max_depth", "min_weight"),
+    "camera": ("origin", "target", "up", "fov"),
+    "point light": ("type", "intensity", "position", "attenuation"),
+    "directional light": ("type", "intensity", "direction"),
+    "depth_cue": ("colour", "near", "far", "s_near", "s_far"),
+    "material": ("ki", "ka", "kd", "ks", "n", "Od", "Os", "lobe", "bump", "normal_map", "kr", "kt", "ior",
+                 "fresnel"),
+    "checkerboard texture": ("checkerboard",),
+    "checkerboard": ("colour0", "colour1", "scale"),
+    "bitmap texture": ("bitmap", "filter", "wrap", "scale"),
+    "bitmap bump": ("bitmap", "scale", "filter", "wrap", "tiling"),
+    "sine height": ("procedural", "frequency", "amplitude"),
+    "noise height": ("procedural", "frequency", "amplitude", "seed"),
+    "normal map": ("bitmap", "filter", "wrap", "tiling"),
+    "sphere": ("type", "material", "center", "radius"),
+    "rectangle": ("type", "material", "transform"),
+    "mesh": ("type", "material", "shading", "file", "generate", "displace", "transform"),
+    "scale step": ("scale",),
+    "rotate step": ("rotate", "angle"),
+    "translate step": ("translate",),
+}
 
 
 def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
@@ -691,7 +798,7 @@ def parse_scene(data: Mapping[str, Any], source: str = "<scene>") -> Scene:
         On the first problem found, naming ``source``, the key path and the
         problem.
     """
-    top = _Table(data, "", source)
+    top = _Table(data, "", source, "scene")
     # A misspelt table ("camra") is named as such, not as the missing one it hides.
     unknown = [k for k in top.data if k not in TOP_LEVEL_KEYS]
     if unknown:

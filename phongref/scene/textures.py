@@ -14,19 +14,22 @@ from pathlib import Path
 import numpy as np
 
 from phongref.errors import PhongrefError
+from phongref.memory import require_memory, texture_read_bytes
 from phongref.scene.model import Bitmap, Checkerboard, MeshObject, Scene
 
-__all__ = ["MAX_TEXELS", "load_texture", "srgb_to_linear", "label_cells", "colour_planes"]
+__all__ = ["MAX_TEXELS", "check_texels", "load_texture", "srgb_to_linear", "label_cells", "colour_planes"]
 
 #: The largest texture phongref reads (texels): 8192².
 MAX_TEXELS = 8192 * 8192
 
 
 def srgb_to_linear(v: np.ndarray) -> np.ndarray:
-    """The sRGB electro-optical transfer function (IEC 61966-2-1), via colour-science."""
-    import colour
+    """The sRGB electro-optical transfer function (IEC 61966-2-1), as colour-science writes it, with
+    :func:`phongref.elementary.pow` (numpy's power differs by an ulp between CPUs)."""
+    from phongref.elementary import pow as epow
 
-    return np.asarray(colour.cctf_decoding(np.asarray(v, np.float64), function="sRGB"))
+    v = np.asarray(v, np.float64)
+    return np.where(v <= 0.0031308 * 12.92, v / 12.92, epow((v + 0.055) / 1.055, 2.4))
 
 
 def load_texture(path: str | Path, raw: bool = False) -> np.ndarray:
@@ -49,11 +52,15 @@ def load_texture(path: str | Path, raw: bool = False) -> np.ndarray:
         try:  # the size from the header first, as for PNGs: a small file may claim a huge image
             with silenced_stderr(), OpenEXR.File(str(path), header_only=True) as f:
                 lo, hi = f.header()["dataWindow"]
-            texels = int(hi[0] - lo[0] + 1) * int(hi[1] - lo[1] + 1)
+            width, height = int(hi[0] - lo[0] + 1), int(hi[1] - lo[1] + 1)
         except Exception:  # read_exr below names what is wrong with it
-            texels = 0
+            width = height = 0
+        texels = width * height
         if texels > MAX_TEXELS:
             raise PhongrefError(f"{path}: {texels} texels, more than the {MAX_TEXELS} phongref reads")
+        # RGBA float at worst, then its RGB copy.
+        require_memory(texture_read_bytes(width, height, 4, 4),
+                       f"{path}: reading the {width}x{height} texture")
         try:
             data = read_exr(path)
         except PhongrefError as refused:
@@ -62,9 +69,38 @@ def load_texture(path: str | Path, raw: bool = False) -> np.ndarray:
         data = _read_png(path, raw)
     else:
         raise PhongrefError(f"{path}: unknown texture format (phongref reads 8-bit .png and .exr)")
-    if not np.isfinite(data).all() or (data < 0).any():
-        raise PhongrefError(f"{path}: the texture holds negative or non-finite values")
+    if data.ndim != 3 or not data.shape[0] or not data.shape[1]:
+        raise PhongrefError(f"{path}: an image of {data.shape[1] if data.ndim > 1 else 0}x{data.shape[0]} "
+                            "texels: it holds none")
+    check_texels(path, data, 0.0, None)
     return np.ascontiguousarray(data, dtype=np.float32)
+
+
+_CHANNELS = ("red", "green", "blue")
+
+
+def check_texels(path: str | Path, data: np.ndarray, minimum: float, maximum: float | None,
+                 why: str = "") -> None:
+    """Every texel finite and in ``[minimum, maximum]``; else one line naming the file and the first texel.
+
+    ``why`` ends the message (the key whose limit it is). Row 0 is the file's
+    first row (v = 0).
+    """
+    finite = np.isfinite(data)
+    with np.errstate(invalid="ignore"):
+        bad = ~finite | (data < minimum)
+        if maximum is not None:
+            bad |= data > maximum
+    if not bad.any():
+        return
+    y, x, c = (int(i) for i in np.argwhere(bad)[0])
+    value = float(data[y, x, c])
+    where = f"{path}: texel (row {y}, column {x}) {_CHANNELS[c]} is {value:g}"
+    if not finite[y, x, c]:
+        raise PhongrefError(f"{where}: a texture's values must be finite")
+    if value < minimum:
+        raise PhongrefError(f"{where}: must be >= {minimum:g}{why}")
+    raise PhongrefError(f"{where}: must be <= {maximum:g}{why}")
 
 
 def colour_planes(path: str | Path) -> int:
@@ -111,16 +147,40 @@ def _read_png(path: Path, raw: bool = False) -> np.ndarray:
             kind = f"{info.get('bitdepth')}-bit{' palette' if info.get('palette') else ''}"
             raise PhongrefError(f"{path}: {'an' if kind.startswith('8') else 'a'} {kind} PNG; phongref "
                                 "reads 8-bit grey, grey+alpha, RGB or RGBA PNGs")
+        if not width or not height:
+            raise PhongrefError(f"{path}: a PNG of {width}x{height} texels: it holds none")
         planes = info["planes"]
-        texels = np.vstack([np.asarray(r, dtype=np.uint8) for r in rows]).reshape(height, width, planes)
+        require_memory(texture_read_bytes(width, height, planes),
+                       f"{path}: reading the {width}x{height} texture")
+        texels = np.empty((height, width * planes), np.uint8)  # filled row by row: one copy of the file
+        for i, row in enumerate(rows):
+            texels[i] = row
+        texels = texels.reshape(height, width, planes)
     except PhongrefError:
         raise
     except Exception as exc:  # pypng raises its own FormatError, and zlib/struct errors
-        raise PhongrefError(f"{path}: not a readable PNG image ({type(exc).__name__})") from None
-    colour_planes = 3 if planes >= 3 else 1
-    texels = texels[..., :colour_planes]
-    linear = texels / 255.0 if raw else srgb_to_linear(texels / 255.0)
-    return np.repeat(linear, 3, axis=-1) if colour_planes == 1 else linear
+        detail = " ".join(str(exc).split())[:120].removeprefix(f"{type(exc).__name__}: ")
+        raise PhongrefError(f"{path}: not a readable PNG image ({type(exc).__name__}"
+                            f"{': ' + detail if detail else ''})") from None
+    # Each code's value looked up, float32: the same numbers as decoding every texel in float64 (the
+    # function is per value), without 8 float64 copies of the image (9 GiB for 8192² RGB). In bands of
+    # rows, indexed by intp (5x faster than by uint8); grey is broadcast to RGB.
+    codes = _decoded_codes(raw)
+    linear = np.empty((height, width, 3), np.float32)
+    rows = max(1, _BAND_TEXELS // width)
+    for i in range(0, height, rows):
+        linear[i:i + rows] = codes[texels[i:i + rows, :, :3 if planes >= 3 else 1].astype(np.intp)]
+    return linear
+
+
+#: Texels decoded at a time by :func:`_read_png`.
+_BAND_TEXELS = 1 << 20
+
+
+def _decoded_codes(raw: bool) -> np.ndarray:
+    """What each 8-bit code 0..255 decodes to, float32: ``code/255``, sRGB-decoded unless ``raw``."""
+    codes = np.arange(256) / 255.0
+    return (codes if raw else srgb_to_linear(codes)).astype(np.float32)
 
 
 def label_cells(scene: Scene) -> dict[int, tuple[Bitmap | Checkerboard, bool]]:

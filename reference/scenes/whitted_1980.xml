@@ -8,7 +8,7 @@
         <point name="eye" x="8.0" y="2.0" z="-4.0" />
         <boolean name="whitted" value="true" />
         <integer name="max_depth" value="5" />
-        <float name="min_weight" value="0.0001" />
+        <float name="min_weight" value="0.0" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
         <string name="bump_cells" value="object_0=2:2:12.0:12.0:1:0" />

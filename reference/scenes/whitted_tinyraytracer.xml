@@ -8,7 +8,7 @@
         <point name="eye" x="0.0123" y="0.0071" z="0.0" />
         <boolean name="whitted" value="true" />
         <integer name="max_depth" value="4" />
-        <float name="min_weight" value="0.0001" />
+        <float name="min_weight" value="0.0" />
         <vector name="fatt_light_0" x="1.0" y="0.0" z="0.0" />
         <boolean name="fatt_clamp_light_0" value="false" />
         <vector name="fatt_light_1" x="1.0" y="0.0" z="0.0" />

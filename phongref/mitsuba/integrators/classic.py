@@ -86,7 +86,7 @@ def define() -> type:
                     self.fatt[emitter] = (c1, c2, c3, bool(props.get(f"fatt_clamp_{emitter}", False)))
             self.whitted = bool(props.get("whitted", False))
             self.max_depth = int(props.get("max_depth", 5))
-            self.min_weight = float(props.get("min_weight", 1e-4))
+            self.min_weight = float(props.get("min_weight", 0.0))
             self.label_lights = int(props.get("label_lights", -1))
             self.term_names = list(filter(None, str(props.get("terms", "")).split(",")))
             self.label_meshes = set(filter(None, str(props.get("label_meshes", "")).split(",")))

@@ -99,18 +99,12 @@ FLOOR = {"type": "rectangle", "material": "floor",
 ])
 @pytest.mark.parametrize("size, shadows", [((128, 96, 4), True), ((97, 73, 9), False)])
 def test_native_equals_mitsuba_for_phong_shaded_meshes(generate, transform, size, shadows):
-    # Shadow rays that graze a coarse mesh near its terminator flip in runs along it (their
-    # number grows with the terminator's length, not the image's area): at 97x73x9 the
-    # teapot has 25 (3.9e-4 of the samples) against the 1e-4 allowed, so shadows are
-    # compared at 128x96x4 here (a known limit, in the notes).
+    # Shadow rays that graze a coarse mesh near its terminator flip in runs along it, and at 97x73x9
+    # the centre column of samples runs exactly along the teapot's patch seams (x = 0), where Mitsuba
+    # (Embree's triangle test is not watertight) slips through to the far side: 23 and 30 flips, all
+    # ties of rounding by their margins (docs/design.md, "Label-aware comparison").
     s = scene([mesh(generate, transform=transform), FLOOR], shadows=shadows, size=size[:2], spp=size[2],
               extra_materials={"floor": {"ka": 0.2, "kd": 0.8}})
-    if generate["kind"] == "teapot" and not shadows:
-        pytest.xfail("at 97x73x9 the centre column of samples runs exactly along the teapot's patch seams "
-                     "(x = 0) and Mitsuba slips through them (its Embree scene is built with RTC_SCENE_FLAG_NONE, "
-                     "not ROBUST, and Embree's default triangle test is not watertight): 23 of the column's "
-                     "219 rays hit the far side in Mitsuba, while the native BVH's watertight test (as its "
-                     "earlier Möller–Trumbore one did) hits the near side; 30 flips, 7 allowed")
     native, other = render_samples(s), render_mitsuba_samples(s)
     assert (native.labels[..., 0] == 0).mean() > 0.05  # the mesh is in view
     c = compare_samples("mesh", native, other)

@@ -17,7 +17,7 @@ from phongref.compare.metrics import Metrics
 from phongref.scene import is_texture
 
 __all__ = ["Threshold", "Check", "Judged", "DEFAULTS", "OVERRIDES", "SCENE_OVERRIDES", "scene_traits",
-           "IDIFF_FAIL", "thresholds_for",
+           "IDIFF_FAIL", "thresholds_for", "TIE_BOUND", "LABEL_CHECKS",
            "evaluate", "INDEPENDENT_FAIL", "AA_RADIUS", "INDEPENDENT", "INDEPENDENT_MIN_SIDE",
            "HALF_ROUNDING", "povray_thresholds"]
 
@@ -162,8 +162,8 @@ SCENE_OVERRIDES: dict[str, dict[str, tuple[float, str]]] = {
                       "fail_percent": (1.0, "a bump-mapped sphere: the pixels around its poles differ by "
                                             "more than 1e-5 (measured 0.11 % of them at 128x96, 1 spp)")},
     "whitted": {"fail_percent": (1.0, "Whitted ray tracing: the pixels of label flips (up to 0.22 % of the "
-                                      "samples through glass) and of ill-conditioned samples pass idiff's "
-                                      "1e-5 fail level")},
+                                      "samples through glass, ties of rounding) and of ill-conditioned "
+                                      "samples pass idiff's 1e-5 fail level")},
     "textured_mesh": {"max_rel": (1e-4, "a textured mesh: Mitsuba interpolates its uvs with float32 "
                                         "barycentrics, and the texture's gradient amplifies their error "
                                         "(measured 1.5e-5 of the maximum on the wood teapot)")},
@@ -234,18 +234,44 @@ def scene_traits(scene) -> set[str]:
     return traits
 
 
-#: Share of all samples that may be edge flips (label-aware comparison).
-EDGE_FLIP_SHARE = 1e-4
+#: A flip (labels differ) is a *tie* of rounding when the margin of its differing label — how far the
+#: native sample lies from the boundary that decides it, in units of the first-order bound on both
+#: renderers' float32 rounding of the deciding quantity (phongref.native.margins, which derives each
+#: bound) — is at most this: a safety factor of 2 over the first-order bound. Measured: the largest
+#: margin of any tie over every setup at its own size and at 97x61, 9 spp, random sizes and a pole-on
+#: flat uv sphere is 0.027 (teapot at 97x73, 9 spp, where Mitsuba slips through its seams).
+TIE_BOUND = 2.0
+
+#: Share of a Whitted render's samples that may be ties explained only below the camera hit.
+WHITTED_TREE_TIE_SHARE = 5e-3
+
+
+def tree_tie_threshold(samples: int) -> Threshold:
+    """At most :data:`WHITTED_TREE_TIE_SHARE` of ``samples`` (rounded up) may be Whitted ties
+    explained only by a node below the camera hit."""
+    allowed = max(1, math.ceil(WHITTED_TREE_TIE_SHARE * samples))
+    return Threshold(
+        "tree_ties", "<=", allowed,
+        f"Whitted flips whose ray trees differ only below the camera hit are ties by the smallest margin "
+        f"of any node of the native tree; a reflected or refracted ray inherits its parent's uncertainty, "
+        f"amplified at each curved bounce, so deep in glass nearly every node is within the bound and the "
+        f"margin alone would excuse a wrong refraction (tests/mutants.py: refract_tir flips 15 % of "
+        f"whitted_tir's samples, all ties): they must also be rare, at most {WHITTED_TREE_TIE_SHARE:g} of "
+        f"the {samples} samples (measured up to 0.22 % through a glass teapot)")
+
 
 #: The checks of a label-aware comparison, on top of :data:`DEFAULTS` (which
 #: then see the native image with every edge sample and edge flip taken from
 #: the reference, so that they judge the interior samples; see
 #: :func:`phongref.compare.edge_flips`).
 LABEL_CHECKS: dict[str, Threshold] = {t.metric: t for t in (
-    Threshold("flips_off_edge", "<=", 0,
-              "a sample whose labels (object hit, lights seen) differ between the renderers is only "
-              "rounding if it lies on a label boundary of the native render: one off every boundary "
-              "is a model error (e.g. a shadow ray that misses an object)"),
+    Threshold("unexplained_flips", "<=", 0,
+              "a sample whose labels (object hit, triangle or texel cell, lights seen) differ between the "
+              "renderers is a tie of float32 rounding only if the native sample lies within "
+              f"{TIE_BOUND:g} rounding bounds of the boundary that decides its differing label (a "
+              "silhouette, a triangle edge, a shadow edge, N·L = 0, a cell edge; phongref.native.margins "
+              "derives each bound from both renderers' formulas); any other flip is a model error (e.g. a "
+              "shadow ray that misses an object), however few"),
     Threshold("edge_max_rel", "<=", 1e-3,
               "max |native - reference| of a sample on a label boundary (silhouette, shadow edge) whose "
               "labels agree, over the reference maximum: there the normal changes arbitrarily fast with "
@@ -253,13 +279,6 @@ LABEL_CHECKS: dict[str, Threshold] = {t.metric: t for t in (
               "depth_cue; Mitsuba's own llvm and scalar variants differ by 2e-5 at a sphere's top); "
               "1e-3 is idiff's hardfail level"),
 )}
-
-
-#: A Whitted sample's label is its whole ray tree: every node's silhouettes, shadow edges, triangle
-#: and cell edges are its boundaries, seen through glass and mirrors, so far more samples lie within
-#: rounding of one. Measured: 5 of 3 072 (0.16 %) for a glass teapot at 64x48, 27 of 12 288 (0.22 %)
-#: at 128x96, 11 of 49 152 for tinyraytracer in scalar_rgb.
-WHITTED_EDGE_FLIP_SHARE = 5e-3
 
 
 #: The checks of a Whitted render's ill-conditioned samples (phongref.compare.verdicts.edge_flips).
@@ -275,23 +294,6 @@ WHITTED_CHECKS: dict[str, Threshold] = {t.metric: t for t in (
               "of the image the pixel thresholds judge too little of it (lower render.max_depth; measured "
               "up to 6.8 % for a glass teapot at depth 8, 3.4 % for whitted_mirrors)"),
 )}
-
-
-def edge_flip_threshold(samples: int, whitted: bool = False) -> Threshold:
-    """At most ``EDGE_FLIP_SHARE`` of ``samples`` (rounded up: one flip is always allowed);
-    :data:`WHITTED_EDGE_FLIP_SHARE` for a Whitted render."""
-    if whitted:
-        share, why = WHITTED_EDGE_FLIP_SHARE, (
-            "a Whitted sample's label is its ray tree, whose every node has silhouettes, shadow, triangle "
-            "and cell edges, seen through glass and mirrors: at most {share:g} of the {samples} samples "
-            "(measured up to 0.22 % for a glass teapot)")
-    else:
-        share, why = EDGE_FLIP_SHARE, (
-            "samples within float32 rounding of a silhouette or a shadow boundary fall either way in two "
-            "correct renderers; they must be rare: at most {share:g} of the {samples} samples, rounded up "
-            "(measured: 1 in 53 253 for emissive at 97x61, 9 spp)")
-    allowed = max(1, math.ceil(share * samples))
-    return Threshold("edge_flips", "<=", allowed, why.format(share=share, samples=samples))
 
 
 def _with_overrides(overrides: dict[str, tuple[float, str]], why: str) -> list[Threshold]:
@@ -350,10 +352,10 @@ def thresholds_for(name: str, samples: int | None = None, scene=None) -> list[Th
     out = _with_overrides(overrides, "override")
     if samples is not None:
         whitted = "whitted" in scene_traits(scene) if scene is not None else False
-        out.append(edge_flip_threshold(samples, whitted))
         out.extend(LABEL_CHECKS.values())
         if whitted:
             out.extend(WHITTED_CHECKS.values())
+            out.append(tree_tie_threshold(samples))
     return out
 
 

@@ -3,9 +3,10 @@
 Against a fresh Mitsuba render the comparison is *label-aware*: both
 renderers keep every sample with the discrete facts that decide it (the
 object hit, the lights seen; :mod:`phongref.native.film`), and a sample whose facts
-differ — an *edge flip*, within float32 rounding of a silhouette or a shadow
-boundary — is judged apart from the samples that agree (docs/design.md,
-"Label-aware comparison").
+differ — an *edge flip* — is judged apart from the samples that agree: it is
+a *tie* when the native sample lies within float32 rounding of the boundary
+that decides its differing label (its margin, :mod:`phongref.native.margins`),
+and fails the comparison otherwise (docs/design.md, "Label-aware comparison").
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from phongref.compare.metrics import Maps, Metrics, compute_metrics
 from phongref.compare.thresholds import (
     DEFAULTS,
     IDIFF_FAIL,
+    TIE_BOUND,
     WHITTED_CHECKS,
     Check,
     Judged,
@@ -29,14 +31,14 @@ from phongref.compare.thresholds import (
     thresholds_for,
 )
 from phongref.errors import PhongrefError
-from phongref.native.film import SampleImage, box_filter, label_boundary
+from phongref.native.film import LABEL_LIGHTS, SampleImage, box_filter, label_boundary
 from phongref.scene import Scene
 
 #: The label column of the triangle hit (phongref.native.film).
 PRIM_LABEL = 1
 
 __all__ = ["AGAINST", "Comparison", "EdgeFlips", "compare_images", "compare_samples", "compare_setup",
-           "edge_flips"]
+           "edge_flips", "flip_margins"]
 
 #: What a native render can be compared with: the stored Mitsuba reference
 #: image (reference/images), a fresh Mitsuba render, or a POV-Ray render of the
@@ -53,10 +55,22 @@ class EdgeFlips:
     samples
         How many samples were compared.
     count
-        Samples whose labels (object hit, lights seen) differ, and whose
-        values differ by more than :data:`FLIP_TOLERANCE`: edge flips.
-    off_edge
-        Those of them that are not on a label boundary of the native render.
+        Samples whose labels (object hit, triangle or cell, lights seen)
+        differ, and whose values differ by more than :data:`FLIP_TOLERANCE`:
+        edge flips, ``ties + unexplained``.
+    ties
+        Flips whose differing label's native margin is within
+        :data:`~phongref.compare.thresholds.TIE_BOUND`: the sample lies
+        within float32 rounding of the boundary that decides that label.
+    unexplained
+        The other flips: a model error, however few.
+    tree_ties
+        Whitted: the ties explained only by a node below the camera hit
+        (:attr:`~phongref.native.film.SampleImage.tree_margins`), which are
+        also counted against a share of the samples (the margins a reflected
+        or refracted ray inherits grow with every curved bounce, so deep in
+        glass nearly every node is within the bound: on their own they would
+        excuse a wrong refraction).
     edge_samples
         Samples whose labels agree but lie on a label boundary (a silhouette
         or a shadow edge), where the value is ill-conditioned.
@@ -68,6 +82,13 @@ class EdgeFlips:
         :data:`MAX_LISTED` of them.
     mask
         ``(H, W)`` bool: pixels that hold at least one flip.
+    tie_mask, unexplained_mask
+        ``(H, W)`` bool: pixels that hold a tie, an unexplained flip.
+    tie_where, unexplained_where
+        ``(row, col)`` of those pixels, at most :data:`MAX_LISTED` each.
+    largest_tie_margin
+        The largest margin of any tie (0 without ties), in rounding bounds;
+        the bound is :data:`~phongref.compare.thresholds.TIE_BOUND`.
     raw_max_rel
         max |native - reference| of the pixels as rendered (flips and edge
         samples included), over the reference maximum: what the metrics
@@ -89,11 +110,18 @@ class EdgeFlips:
 
     samples: int
     count: int
-    off_edge: int
+    ties: int
+    unexplained: int
     edge_samples: int
     edge_max_rel: float
     where: tuple[tuple[int, int], ...]
     mask: np.ndarray
+    tie_mask: np.ndarray
+    unexplained_mask: np.ndarray
+    tie_where: tuple[tuple[int, int], ...] = ()
+    unexplained_where: tuple[tuple[int, int], ...] = ()
+    largest_tie_margin: float = 0.0
+    tree_ties: int = 0
     raw_max_rel: float = math.nan
     ill_conditioned: int = 0
     ill_max_ratio: float = 0.0
@@ -101,16 +129,21 @@ class EdgeFlips:
 
     def values(self) -> dict[str, float]:
         """The measured values the label checks read."""
-        return {"edge_flips": self.count, "flips_off_edge": self.off_edge,
-                "edge_max_rel": self.edge_max_rel, "ill_max_ratio": self.ill_max_ratio,
+        return {"unexplained_flips": self.unexplained, "tree_ties": self.tree_ties,
+                "edge_max_rel": self.edge_max_rel,
+                "ill_max_ratio": self.ill_max_ratio,
                 "ill_percent": 100.0 * self.ill_conditioned / max(self.samples, 1)}
 
     def as_dict(self) -> dict:
-        return {"samples": self.samples, "count": self.count, "off_edge": self.off_edge,
+        return {"samples": self.samples, "count": self.count, "ties": self.ties,
+                "unexplained": self.unexplained, "tree_ties": self.tree_ties, "tie_bound": TIE_BOUND,
+                "largest_tie_margin": self.largest_tie_margin,
                 "edge_samples": self.edge_samples, "edge_max_rel": self.edge_max_rel,
                 "ill_conditioned": self.ill_conditioned, "ill_max_ratio": self.ill_max_ratio,
                 "pixels": int(self.mask.sum()), "raw_max_rel": self.raw_max_rel,
-                "where": [list(p) for p in self.where]}
+                "where": [list(p) for p in self.where],
+                "tie_pixels": [list(p) for p in self.tie_where],
+                "unexplained_pixels": [list(p) for p in self.unexplained_where]}
 
 
 #: The smallest image side a comparison takes (SSIM's smallest window is 3×3).
@@ -196,6 +229,41 @@ def ill_conditioned(diff: np.ndarray, sensitivity: np.ndarray | None, peak: floa
     return ill, float((diff[ill] / sensitivity[ill]).max()) if ill.any() else 0.0
 
 
+def flip_margins(native: SampleImage, differ: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The margin each sample's flip is judged by, ``(H, W)`` float (inf without margins), and
+    ``(H, W)`` bool: where that margin is a Whitted tree's below the camera hit.
+
+    Labels are decided in a chain: the object hit first, then the triangle
+    or texel cell, then each light on that surface. The first label of the
+    chain that differs explains the rest (another surface sees other lights):
+    its margin decides; where only lights differ, every differing light must
+    be a tie (the largest of their margins decides). A Whitted sample's
+    second label is its whole ray tree, which differs whenever anything
+    does: its object and lights are the camera node's, judged so, and where
+    only the tree differs the smallest margin of any node decides
+    (:attr:`~phongref.native.film.SampleImage.tree_margins`).
+    """
+    none = np.zeros(differ.shape[:2], bool)
+    if native.margins is None:
+        return np.full(differ.shape[:2], np.inf), none
+    m = native.margins.astype(np.float64)
+    lights = np.where(differ[..., LABEL_LIGHTS:], m[..., LABEL_LIGHTS:], -np.inf)
+    lights = lights.max(axis=-1, initial=-np.inf)
+    light_differs = differ[..., LABEL_LIGHTS:].any(axis=-1)
+    if native.tree_margins is not None:
+        # The camera node's lights differ: its triangle or cell (in the tree) may explain them.
+        rest = np.where(light_differs, np.minimum(lights, m[..., PRIM_LABEL]), native.tree_margins)
+        return np.where(differ[..., 0], m[..., 0], rest), ~differ[..., 0] & ~light_differs
+    prim_or_lights = np.where(differ[..., PRIM_LABEL], m[..., PRIM_LABEL], lights)
+    return np.where(differ[..., 0], m[..., 0], prim_or_lights), none
+
+
+def _pixels(flags: np.ndarray, k: int, h: int, w: int) -> tuple[np.ndarray, tuple[tuple[int, int], ...]]:
+    """The pixels holding a flagged sample, and up to MAX_LISTED of them as (row, col)."""
+    mask = flags.reshape(h, k, w, k).any(axis=(1, 3))
+    return mask, tuple((int(i), int(j)) for i, j in np.argwhere(mask)[:MAX_LISTED])
+
+
 def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, np.ndarray]:
     """Sort the samples of ``native`` against ``reference`` by their labels.
 
@@ -203,7 +271,10 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
     other labels), *edge* ones (labels agree, on a label boundary of the
     native render: a silhouette or shadow edge, where the value changes
     arbitrarily fast with the hit point) and *edge flips* (labels differ).
-    Where the native render carries sensitivities (Whitted), interior
+    A flip is a *tie* when the native margin of its differing label
+    (:func:`flip_margins`) is within :data:`~phongref.compare.thresholds.TIE_BOUND`
+    rounding bounds, else *unexplained*. Where the native render carries
+    sensitivities (Whitted), interior
     samples that a few ulps of perturbation move by more than
     :data:`ILL_CONDITIONED` are a fourth kind, *ill-conditioned*: their ray
     tree amplifies rounding (refraction near the critical angle, chains of
@@ -220,27 +291,32 @@ def edge_flips(native: SampleImage, reference: SampleImage) -> tuple[EdgeFlips, 
                             f"reference {reference.samples.shape}")
     diff = np.abs(native.samples.astype(np.float64) - reference.samples).max(axis=-1)
     peak = float(reference.samples.max())
+    differ = native.labels != reference.labels
     # A label that differs while the value agrees decided nothing (e.g. a light in the
     # plane of a surface, where N·L ≈ 0 flips either way but adds ≈ 0): not a flip.
-    flipped = (native.labels != reference.labels).any(axis=-1) & (diff > FLIP_TOLERANCE * peak)
+    flipped = differ.any(axis=-1) & (diff > FLIP_TOLERANCE * peak)
+    margin, deep = flip_margins(native, differ)
+    tie = flipped & (margin <= TIE_BOUND)
+    unexplained = flipped & ~tie
     # Edge samples: on a boundary of the object hit or of a light's visibility. A mesh's
-    # triangle edges are everywhere on it: they do not make a sample an edge sample, but
-    # a flip next to one (a ray slipping between two triangles in one renderer) is on an edge.
+    # triangle edges are everywhere on it: they do not make a sample an edge sample.
     no_prim = [c for c in range(native.labels.shape[-1]) if c != PRIM_LABEL]
-    edge = label_boundary(native.labels[..., no_prim])
-    on_edge = edge & ~flipped
-    edge = edge | label_boundary(native.labels[..., PRIM_LABEL:PRIM_LABEL + 1])
+    on_edge = label_boundary(native.labels[..., no_prim]) & ~flipped
     worst = float(diff[on_edge].max()) if on_edge.any() else 0.0
     edge_max_rel = worst / peak if peak > 0 else (0.0 if worst == 0 else math.inf)
     k = native.k
     h, w = native.shape
-    mask = flipped.reshape(h, k, w, k).any(axis=(1, 3))
-    where = tuple((int(i), int(j)) for i, j in np.argwhere(mask)[:MAX_LISTED])
+    mask, where = _pixels(flipped, k, h, w)
+    tie_mask, tie_where = _pixels(tie, k, h, w)
+    odd_mask, odd_where = _pixels(unexplained, k, h, w)
     ill, ratio = ill_conditioned(diff, native.sensitivity, peak, flipped | on_edge)
     corrected = np.where((flipped | on_edge | ill)[..., None], reference.samples, native.samples)
-    flips = EdgeFlips(samples=int(flipped.size), count=int(flipped.sum()),
-                      off_edge=int((flipped & ~edge).sum()), edge_samples=int(on_edge.sum()),
-                      edge_max_rel=edge_max_rel, where=where, mask=mask,
+    flips = EdgeFlips(samples=int(flipped.size), count=int(flipped.sum()), ties=int(tie.sum()),
+                      unexplained=int(unexplained.sum()), edge_samples=int(on_edge.sum()),
+                      edge_max_rel=edge_max_rel, where=where, mask=mask, tie_mask=tie_mask,
+                      unexplained_mask=odd_mask, tie_where=tie_where, unexplained_where=odd_where,
+                      largest_tie_margin=float(margin[tie].max()) if tie.any() else 0.0,
+                      tree_ties=int((tie & deep).sum()),
                       ill_conditioned=int(ill.sum()), ill_max_ratio=ratio,
                       unsure=(flipped | on_edge | ill).reshape(h, k, w, k).any(axis=(1, 3)))
     return flips, corrected
@@ -253,9 +329,9 @@ def compare_samples(name: str, native: SampleImage, other: SampleImage, against:
     Interior samples are judged by the pixel thresholds (on the native
     image with every edge sample and flip replaced by the reference's),
     edge samples by ``edge_max_rel``; samples whose labels differ (edge
-    flips) must lie on a label boundary of the native render and be rare
-    (:func:`~phongref.compare.thresholds.edge_flip_threshold`). See
-    :func:`edge_flips`. ``scene``, when given, brings the overrides of its
+    flips) must all be ties of rounding (``unexplained_flips`` ≤ 0: each
+    within :data:`~phongref.compare.thresholds.TIE_BOUND` rounding bounds of
+    the boundary that decides it). See :func:`edge_flips`. ``scene``, when given, brings the overrides of its
     traits (:data:`~phongref.compare.thresholds.SCENE_OVERRIDES`).
     """
     flips, corrected = edge_flips(native, other)

@@ -887,6 +887,278 @@ def _trace_kernel(nodes, refs, root_box, root_ref, tri, prim, o, d, t_max, any_h
 
 
 # --------------------------------------------------------------------------------------------------
+# Clearance: how far each ray passes from the boundaries of the triangles near it (label margins)
+#
+# For the label-aware comparison (phongref.native.margins, which derives the coefficients): every
+# triangle whose box, widened by the ray's reach, meets the ray is measured in float64 in the plane
+# perpendicular to the ray. Its signed clearance σ (in units of the rounding bound ρ of the edge that
+# decides it: + inside, − outside), the ray parameter t of its plane and that t's rounding bound ρ_t.
+
+# The coefficients' slots (phongref.native.margins.triangle_coefficients fills them).
+_C_U, _C_T, _C_COS, _C_REACH, _C_RAY, _C_DONE = range(6)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _segment_distance(px, py, qx, qy):
+    """Distance from the 2-D origin to the segment from (px, py) to (qx, qy)."""
+    ex, ey = qx - px, qy - py
+    ll = ex * ex + ey * ey
+    lam = 0.0
+    if ll > 0.0:
+        lam = -(px * ex + py * ey) / ll
+        lam = 0.0 if lam < 0.0 else (1.0 if lam > 1.0 else lam)
+    x, y = px + lam * ex, py + lam * ey
+    return np.sqrt(x * x + y * y)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _sheared_bound(v, i, kx, ky, kz, sx, sy, u, out):
+    """The native test's sheared coordinates of vertex i (``v[i]`` = vertex − origin) and their rounding
+    bounds, into ``out[i]`` = (x', y', δx', δy').
+
+    ``x' = a[kx] − Sx·a[kz]``: the subtraction ``a`` (u·|a[kx]|), Sx, the
+    product and ``a[kz]`` (3u·|Sx·a[kz]|), the outer subtraction (u·|x'|).
+    """
+    x = v[i, kx] - sx * v[i, kz]
+    y = v[i, ky] - sy * v[i, kz]
+    out[i, 0] = x
+    out[i, 1] = y
+    out[i, 2] = u * (abs(v[i, kx]) + 3.0 * abs(sx * v[i, kz]) + abs(x))
+    out[i, 3] = u * (abs(v[i, ky]) + 3.0 * abs(sy * v[i, kz]) + abs(y))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _native_edge_bound(sh, i, j, u):
+    """Rounding bound of the native edge function ``Cx·By − Cy·Bx`` of sheared vertices i (B) and j (C)."""
+    bx, by, dbx, dby = sh[i, 0], sh[i, 1], sh[i, 2], sh[i, 3]
+    cx, cy, dcx, dcy = sh[j, 0], sh[j, 1], sh[j, 2], sh[j, 3]
+    e = cx * by - cy * bx
+    return (dcx * abs(by) + abs(cx) * dby + dcy * abs(bx) + abs(cy) * dbx
+            + u * (abs(cx * by) + abs(cy * bx)) + u * abs(e))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _cross_component(ax, ay, az, bx, by, bz, i, u):
+    """Component i of ``a × b`` and its rounding bound, for float32 ``a``, ``b`` already rounded by
+    u·|a|, u·|b| (two products and a subtraction: 3u·(|a_j·b_k| + |a_k·b_j|) + u·|result|)."""
+    if i == 0:
+        p, q = ay * bz, az * by
+    elif i == 1:
+        p, q = az * bx, ax * bz
+    else:
+        p, q = ax * by, ay * bx
+    r = p - q
+    return r, 3.0 * u * (abs(p) + abs(q)) + u * abs(r)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _embree_bounds(v, d, u):
+    """Rounding bounds of Embree's three edge tests (Möller–Trumbore, ``triangle_intersector_moeller.h``).
+
+    ``C = v0 − o``, ``R = C × D``, ``U = R·e2`` (edge v0–v2), ``V = R·e1``
+    (edge v0–v1) with ``e1 = v0 − v1``, ``e2 = v2 − v0``, and the third edge as
+    ``U + V ≤ |Ng·D|``, ``Ng = e2 × e1``; ``v`` rows relative to the ray origin
+    (D is Mitsuba's own ray: counting its rounding too only loosens the bound).
+    Returns the bounds of U, V and ``|Ng·D| − U − V``: the edge functions
+    of edges (v0, v2), (v0, v1), (v1, v2).
+    """
+    e1x, e1y, e1z = v[0, 0] - v[1, 0], v[0, 1] - v[1, 1], v[0, 2] - v[1, 2]
+    e2x, e2y, e2z = v[2, 0] - v[0, 0], v[2, 1] - v[0, 1], v[2, 2] - v[0, 2]
+    du = 0.0
+    dv = 0.0
+    dden = 0.0
+    uu = 0.0
+    vv = 0.0
+    for i in range(3):
+        r, dr = _cross_component(v[0, 0], v[0, 1], v[0, 2], d[0], d[1], d[2], i, u)
+        ng, dng = _cross_component(e2x, e2y, e2z, e1x, e1y, e1z, i, u)
+        e1 = e1x if i == 0 else (e1y if i == 1 else e1z)
+        e2 = e2x if i == 0 else (e2y if i == 1 else e2z)
+        du += dr * abs(e2) + abs(r) * u * abs(e2) + 3.0 * u * abs(r * e2)
+        dv += dr * abs(e1) + abs(r) * u * abs(e1) + 3.0 * u * abs(r * e1)
+        dden += dng * abs(d[i]) + 3.0 * u * abs(ng * d[i])
+        uu += r * e2
+        vv += r * e1
+    return du, dv, du + dv + dden + u * abs(uu + vv)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _clearance(tri, k, o, d, b1, b2, onorm, so, sd, coef, v, p, sh):
+    """(σ, t, ρ_t) of triangle k (leaf order) and the ray o + t·d; b1, b2 span the plane ⟂ d.
+
+    σ: the lateral clearance of the ray from the triangle's boundary (+ inside,
+    − outside) over the rounding bound of the edge that decides it, the sum
+    of the native watertight test's and Embree's (:func:`_native_edge_bound`,
+    :func:`_embree_bounds`) and the rays' spread ``so + t·sd``. ``v`` (3, 3),
+    ``p`` (3, 3) and ``sh`` (3, 4) are scratch.
+    """
+    u = coef[_C_U]
+    for i in range(3):
+        for a in range(3):
+            v[i, a] = np.float64(tri[k, 3 * i + a]) - o[a]
+    for i in range(3):  # projected on the plane ⟂ d (x, y) and the depth along d
+        p[i, 0] = v[i, 0] * b1[0] + v[i, 1] * b1[1] + v[i, 2] * b1[2]
+        p[i, 1] = v[i, 0] * b2[0] + v[i, 1] * b2[1] + v[i, 2] * b2[2]
+        p[i, 2] = v[i, 0] * d[0] + v[i, 1] * d[1] + v[i, 2] * d[2]
+    # The native ray frame: kz the axis of the largest |d|, the shear Sx, Sy.
+    a0, a1, a2 = abs(d[0]), abs(d[1]), abs(d[2])
+    kz = 0 if a0 >= a1 and a0 >= a2 else (1 if a1 >= a2 else 2)
+    kx, ky = (kz + 1) % 3, (kz + 2) % 3
+    sx, sy = d[kx] / d[kz], d[ky] / d[kz]
+    for i in range(3):
+        _sheared_bound(v, i, kx, ky, kz, sx, sy, u, sh)
+    du, dv, dw = _embree_bounds(v, d, u)
+    # Edge i runs from vertex i to i + 1. Its bound: the native one (a sheared area is the orthogonal
+    # one over |d_kz|), Embree's (edges (0, 1), (1, 2), (2, 0) are its V, third, U), and the spread.
+    total = 0.0
+    for i in range(3):
+        j = (i + 1) % 3
+        total += p[i, 0] * p[j, 1] - p[i, 1] * p[j, 0]
+    sgn = 1.0 if total >= 0.0 else -1.0
+    inside = total != 0.0
+    sigma_in = np.inf
+    sigma_out = -np.inf
+    for i in range(3):
+        j = (i + 1) % 3
+        e = sgn * (p[i, 0] * p[j, 1] - p[i, 1] * p[j, 0])
+        ell = np.sqrt((p[j, 0] - p[i, 0]) ** 2 + (p[j, 1] - p[i, 1]) ** 2)
+        embree = dv if i == 0 else (dw if i == 1 else du)
+        native = _native_edge_bound(sh, i, j, u) * abs(d[kz])
+        spread = so + max(p[i, 2], p[j, 2], 0.0) * sd
+        rho = (native + embree) / ell + spread if ell > 0.0 else np.inf
+        if e < 0.0:
+            inside = False
+        if ell > 0.0:
+            sigma_in = min(sigma_in, e / ell / rho)
+        sigma_out = max(sigma_out, -_segment_distance(p[i, 0], p[i, 1], p[j, 0], p[j, 1]) / rho)
+    sigma = sigma_in if inside else sigma_out
+    # The plane's ray parameter, and its rounding (both renderers), which grows as 1/cos at grazing.
+    n0 = (v[1, 1] - v[0, 1]) * (v[2, 2] - v[0, 2]) - (v[1, 2] - v[0, 2]) * (v[2, 1] - v[0, 1])
+    n1 = (v[1, 2] - v[0, 2]) * (v[2, 0] - v[0, 0]) - (v[1, 0] - v[0, 0]) * (v[2, 2] - v[0, 2])
+    n2 = (v[1, 0] - v[0, 0]) * (v[2, 1] - v[0, 1]) - (v[1, 1] - v[0, 1]) * (v[2, 0] - v[0, 0])
+    nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    nd = n0 * d[0] + n1 * d[1] + n2 * d[2]
+    cos = abs(nd) / nn if nn > 0.0 else 0.0
+    if cos > coef[_C_COS]:
+        t = (n0 * v[0, 0] + n1 * v[0, 1] + n2 * v[0, 2]) / nd
+    else:
+        t = min(p[0, 2], p[1, 2], p[2, 2])
+    cos = max(cos, coef[_C_COS])
+    big_p = 0.0
+    for a in range(9):
+        big_p = max(big_p, abs(np.float64(tri[k, a])))
+    rho_t = (coef[_C_T] * (onorm + abs(t) + big_p) + so + abs(t) * sd) / cos
+    return sigma, t, rho_t
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _orthonormal(d, b1, b2):
+    """Fill b1, b2 so that (b1, b2, d) is orthonormal (Duff et al. 2017), float64."""
+    s = 1.0 if d[2] >= 0.0 else -1.0
+    a = -1.0 / (s + d[2])
+    b = d[0] * d[1] * a
+    b1[0], b1[1], b1[2] = 1.0 + s * d[0] * d[0] * a, s * b, -s * d[0]
+    b2[0], b2[1], b2[2] = b, s + d[1] * d[1] * a, -d[1]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _box_meets(nodes, ref, side, o, d, reach, t_lo, t_hi):
+    """Whether child ``side`` (0, 1) of inner node ``ref``, widened by ``reach``, meets o + t·d for some
+    t_lo ≤ t ≤ t_hi (float64)."""
+    tn, tf = t_lo, t_hi
+    for a in range(3):
+        lo = np.float64(nodes[ref, 6 * side + a]) - reach
+        hi = np.float64(nodes[ref, 6 * side + 3 + a]) + reach
+        if d[a] == 0.0:
+            if o[a] < lo or o[a] > hi:
+                return False
+            continue
+        t0 = (lo - o[a]) / d[a]
+        t1 = (hi - o[a]) / d[a]
+        tn = max(tn, min(t0, t1))
+        tf = min(tf, max(t0, t1))
+    return tn <= tf
+
+
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _clearance_kernel(nodes, refs, root_box, root_ref, tri, prim, o, d, so, sd, t_ref, rho_ref, ref_prim,
+                      nearest, coef, out):
+    """Each ray's margin against the triangles near it (see :meth:`BVH.clearance`)."""
+    n = d.shape[0]
+    o_step = 1 if o.shape[0] > 1 else 0
+    extent = 0.0
+    for a in range(6):
+        extent = max(extent, abs(np.float64(root_box[a])))
+    items = (n + 63) // 64
+    for item in prange(items):
+        stack = np.empty(_STACK, np.int32)
+        oo = np.empty(3)
+        dd = np.empty(3)
+        b1 = np.empty(3)
+        b2 = np.empty(3)
+        scratch_v = np.empty((3, 3))
+        scratch_p = np.empty((3, 3))
+        scratch_s = np.empty((3, 4))
+        for r in range(item * 64, min(n, (item + 1) * 64)):
+            for a in range(3):
+                oo[a] = o[r * o_step, a]
+                dd[a] = d[r, a]
+            length = np.sqrt(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2])
+            for a in range(3):
+                dd[a] /= length
+            _orthonormal(dd, b1, b2)
+            onorm = max(abs(oo[0]), abs(oo[1]), abs(oo[2]))
+            # Beyond the mesh's box, or the far end of the interval the ray's decision reads.
+            far = min(np.sqrt(3.0) * extent + np.sqrt(oo[0] ** 2 + oo[1] ** 2 + oo[2] ** 2), t_ref[r])
+            reach = coef[_C_REACH] * (coef[_C_RAY] * (onorm + far + extent) + so[r] + far * sd[r])
+            t_hi = far + reach + (coef[_C_REACH] * 2.0 * rho_ref[r] if nearest else 0.0)
+            best = np.inf if nearest else -np.inf
+            if tri.shape[0] == 0:
+                out[r] = best
+                continue
+            sp = 0
+            ref = root_ref
+            while True:
+                if ref >= 0:
+                    h0 = _box_meets(nodes, ref, 0, oo, dd, reach, -reach, t_hi)
+                    h1 = _box_meets(nodes, ref, 1, oo, dd, reach, -reach, t_hi)
+                    c0 = refs[ref, 12]
+                    c1 = refs[ref, 13]
+                    if h0 and h1:
+                        stack[sp] = c1
+                        sp += 1
+                        ref = c0
+                        continue
+                    if h0:
+                        ref = c0
+                        continue
+                    if h1:
+                        ref = c1
+                        continue
+                else:
+                    code = ~ref
+                    first = code >> 3
+                    for k in range(first, first + (code & 7) + 1):
+                        sigma, t, rho_t = _clearance(tri, k, oo, dd, b1, b2, onorm, so[r], sd[r], coef,
+                                                     scratch_v, scratch_p, scratch_s)
+                        v = min(sigma, t / rho_t)
+                        if nearest:
+                            if prim[k] != ref_prim[r]:
+                                v = min(v, (t_ref[r] - t) / (rho_t + rho_ref[r]))
+                            best = min(best, abs(v))
+                        else:
+                            best = max(best, min(v, (t_ref[r] - t) / rho_t))
+                    # Decided: a blocker beyond reach, or a nearest margin too small to need refining.
+                    if (not nearest and best >= coef[_C_REACH]) or (nearest and best <= coef[_C_DONE]):
+                        sp = 0
+                if sp == 0:
+                    break
+                sp -= 1
+                ref = stack[sp]
+            out[r] = best
+
+
+# --------------------------------------------------------------------------------------------------
 # Python API
 
 
@@ -1035,6 +1307,43 @@ class BVH:
         b = np.empty(n, np.float32)
         self._trace(o, d, t_max, True, t, prim, b, b)
         return prim >= 0
+
+    def clearance(self, o, d, spread_o, spread_d, t_ref, coef, rho_ref=None, ref_prim=None) -> np.ndarray:
+        """How far each ray is, in rounding bounds, from changing what it hits of this mesh (float64 (N,)).
+
+        For every triangle near the ray (its box widened by the ray's reach,
+        ``coef[_C_REACH]`` rounding bounds) the float64 state ``v = min(σ, t/ρ_t, …)``:
+        σ the clearance from its boundary (+ inside, − outside) over the
+        rounding bound of the edge that decides it, t/ρ_t the margin of
+        ``t > 0``. ``spread_o``, ``spread_d`` (N,) widen every bound by what the
+        two renderers' rays may differ by (origin, unit direction).
+
+        *Nearest hit* (``ref_prim`` given: the face this mesh's native hit
+        is, -1 where the ray hit something else or nothing; ``t_ref`` its t,
+        inf for none, ``rho_ref`` that t's rounding): the smallest ``|v|`` over
+        the triangles, with ``(t_ref − t)/(ρ_t + rho_ref)`` (in front of the
+        hit) joining v for all but the hit face. *Shadow ray* (``ref_prim``
+        None, ``t_ref`` the ray's t_max): the largest v with ``(t_ref − t)/ρ_t``
+        joining it; |that| is the margin of "blocked". ±inf where nothing is
+        within reach. ``coef``: see :func:`phongref.native.margins.triangle_coefficients`.
+        """
+        o, d, _ = _rays(o, d, np.inf)
+        n = d.shape[0]
+        out = np.empty(n, np.float64)
+        if n == 0:
+            return out
+        nearest = ref_prim is not None
+
+        def per_ray(x, fill, dtype=np.float64):
+            x = np.full(n, fill, dtype) if x is None else np.broadcast_to(np.asarray(x, dtype), (n,))
+            return np.ascontiguousarray(x)
+
+        with _lock:
+            _clearance_kernel(self.nodes, self.refs, self.root_box, self.root_ref, self.tri, self.prim, o, d,
+                              per_ray(spread_o, 0.0), per_ray(spread_d, 0.0), per_ray(t_ref, np.inf),
+                              per_ray(rho_ref, 0.0), per_ray(ref_prim, -1, np.int32), nearest,
+                              np.ascontiguousarray(coef, np.float64), out)
+        return out
 
     def _trace(self, o, d, t_max, any_hit, t, prim, b1, b2) -> None:
         if d.shape[0] == 0:

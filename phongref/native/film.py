@@ -10,10 +10,12 @@ exactly these samples (that is how the Mitsuba side produces them).
 
 Next to each sample's radiance the film keeps its *labels*: the discrete
 facts that decide the sample's value (which object the camera ray hit, and
-which lights reach it). Two correct renderers can disagree on such a fact
-for a sample within float32 rounding of a silhouette or a shadow boundary;
-the label-aware comparison (:mod:`phongref.compare`) tells those samples
-apart from real differences.
+which lights reach it), and each label's *margin*: how far, in float32
+rounding bounds, the sample lies from the boundary that decides it
+(:mod:`phongref.native.margins`). Two correct renderers can disagree on such
+a fact only for a sample within rounding of a silhouette, an edge or a
+shadow boundary; the label-aware comparison (:mod:`phongref.compare`) tells
+those samples apart from real differences by their margins.
 """
 
 from __future__ import annotations
@@ -81,12 +83,28 @@ class SampleImage:
         the ray tree amplifies rounding (near-critical refraction, chains of
         curved mirrors), so that two correct renderers differ there by more
         than rounding.
+    margins
+        ``(H·k, W·k, 2 + L)`` float32 or None: next to each label, how far
+        the sample lies from the boundary that decides it, in units of the
+        two renderers' float32 rounding of the quantity that decides it
+        (:mod:`phongref.native.margins`; inf where nothing is near). Column
+        0 the nearest hit's (silhouette, edge, depth order), 1 the smaller
+        of that and the texel cell's, then each light's (N·L, the shadow
+        ray's clearance); a Whitted render's are its camera node's. A label
+        that differs from another renderer's where its margin is small is a
+        tie of rounding; None (a render from elsewhere) explains nothing.
+    tree_margins
+        ``(H·k, W·k)`` float32 or None: for a native Whitted render, the
+        smallest margin of any label of any node of the sample's ray tree
+        (its second label hashes them all, so which node differs is unknown).
     """
 
     samples: np.ndarray
     labels: np.ndarray
     k: int
     sensitivity: np.ndarray | None = None
+    margins: np.ndarray | None = None
+    tree_margins: np.ndarray | None = None
 
     @property
     def image(self) -> np.ndarray:

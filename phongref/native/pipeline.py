@@ -25,6 +25,7 @@ from phongref.native.camera import primary_rays
 from phongref.native.film import LABEL_LIGHTS, NO_OBJECT, SampleImage
 from phongref.native.heap import keep_freed_memory
 from phongref.native.hits import Hits
+from phongref.native.margins import camera_spread, sample_margins
 from phongref.native.materials import ShadingTables
 from phongref.native.shading import bake_meshes, shade_hits
 from phongref.native.shapes import Geometry, kernels_pay
@@ -55,10 +56,13 @@ def _prepare_heap(samples: int) -> None:
 
 def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
                 rows: slice, cols: slice, labels: bool = False, raster: Rasterizer | None = None,
-                perturb: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray | None]:
-    """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, and their labels.
+                perturb: np.random.Generator | None = None
+                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """Radiance of every sample of a tile, ``(3, N)`` memory in camera order, their labels and margins.
 
-    Labels (``(N, 2 + L)`` int32, see :class:`~phongref.native.film.SampleImage`)
+    Labels (``(N, 2 + L)`` int32), their margins (``(N, 2 + L)`` float32,
+    :mod:`phongref.native.margins`) and, for Whitted, the smallest margin of
+    each sample's ray tree ``(N,)`` (see :class:`~phongref.native.film.SampleImage`)
     are only gathered when asked for; ``perturb`` goes to the Whitted tracer.
     """
     r = scene.render
@@ -69,12 +73,12 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
         radiance, tree = trace_whitted(scene, geometry, tables, origin, d, labels=labels, perturb=perturb)
         radiance = np.ascontiguousarray(radiance.T)
         if not labels:
-            return radiance, None
+            return radiance, None, None, None
         lab = np.zeros((d.shape[0], LABEL_LIGHTS + len(scene.lights)), dtype=np.int32)
         lab[:, 0] = np.where(tree[1] >= 0, tree[1], NO_OBJECT)
         lab[:, 1] = tree[0]  # the ray-tree path (see phongref.native.whitted)
         lab[:, LABEL_LIGHTS:] = tree[2]
-        return radiance, lab
+        return radiance, lab, tree[3], tree[4]  # the camera node's margins, the tree's smallest
     count = d.shape[0]
     idx, hits, shaded, seen = _shade_rays(scene, geometry, tables, baked, origin, d, rows, cols, raster,
                                           labels)
@@ -87,13 +91,15 @@ def _trace_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: 
         if idx.size:
             radiance[:, idx] = shaded.T
     if not labels:
-        return radiance, None
+        return radiance, None, None, None
     lab = np.zeros((count, LABEL_LIGHTS + len(scene.lights)), dtype=np.int32)
     lab[:, :LABEL_LIGHTS] = NO_OBJECT
     lab[idx, 0] = hits.obj
     lab[idx, 1] = prim_labels(scene, hits)
     lab[idx, LABEL_LIGHTS:] = seen
-    return radiance, lab
+    so, sd = camera_spread(scene)
+    margins, _, _ = sample_margins(scene, geometry, origin, d, idx, hits, so, sd, baked)
+    return radiance, lab, margins, None
 
 
 def _shade_rays(scene: Scene, geometry: Geometry, tables: ShadingTables, baked: dict[int, np.ndarray],
@@ -141,7 +147,7 @@ def _render_tile(scene: Scene, geometry: Geometry, tables: ShadingTables, baked:
         film_tile(np.require(shaded.T, f32, ["C", "W"]), idx, d.shape[0], tables.background, k,
                   f32(1 / (k * k)), out)
         return
-    radiance, _ = _trace_tile(scene, geometry, tables, baked, rows, cols, raster=raster)
+    radiance, *_ = _trace_tile(scene, geometry, tables, baked, rows, cols, raster=raster)
     out[...] = filter_tile(radiance, k, rows.stop - rows.start, cols.stop - cols.start)
 
 
@@ -194,24 +200,28 @@ def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
 
     The label-aware comparison needs each sample, not only the pixels:
     see :mod:`phongref.native.film` for the sample grid. Memory grows with
-    ``width·height·spp`` (about 20 bytes per sample plus 4 per light).
+    ``width·height·spp`` (about 28 bytes per sample plus 8 per light).
 
     Returns
     -------
     SampleImage
-        Samples ``(H·k, W·k, 3)`` float32 and labels ``(H·k, W·k, 2 + L)``.
+        Samples ``(H·k, W·k, 3)`` float32, labels ``(H·k, W·k, 2 + L)`` and
+        their margins (:mod:`phongref.native.margins`), same shape, float32.
     """
     r = scene.render
-    memory.require_memory(memory.native_samples_bytes(r.width, r.height, r.spp, len(scene.lights)),
-                          f"a sample-by-sample native render of {r.width}×{r.height} at {r.spp} spp")
+    memory.require_render_memory(memory.native_samples_bytes(r.width, r.height, r.spp, len(scene.lights)),
+                                 f"a sample-by-sample native render of {r.width}×{r.height} at {r.spp} spp",
+                                 scene, "native")
     _prepare_heap(r.width * r.height * r.spp)
     k = r.strata
     geometry, tables, baked, rasterizer = _prepare(scene, raster)
     n_labels = LABEL_LIGHTS + len(scene.lights)
     samples = np.empty((r.height * k, r.width * k, 3), dtype=f32)
     labels = np.empty((r.height * k, r.width * k, n_labels), dtype=np.int32)
+    margins = np.empty((r.height * k, r.width * k, n_labels), dtype=f32)
     whitted = r.integrator == "whitted"
     sensitivity = np.zeros((r.height * k, r.width * k), dtype=f32) if whitted else None
+    tree_margins = np.zeros((r.height * k, r.width * k), dtype=f32) if whitted else None
 
     def to_grid(x: np.ndarray, nr: int, nc: int) -> np.ndarray:
         # Camera order (b, a, row, col) → sample grid (row·k + b, col·k + a).
@@ -219,20 +229,23 @@ def render_samples(scene: Scene, raster: str | None = None) -> SampleImage:
         return x.reshape(c, k, k, nr, nc).transpose(3, 1, 4, 2, 0).reshape(nr * k, nc * k, c)
 
     for tile, (rows, cols) in enumerate(_tiles(r.width, r.height, r.spp)):
-        radiance, lab = _trace_tile(scene, geometry, tables, baked, rows, cols, labels=True,
-                                 raster=rasterizer)
+        radiance, lab, marg, tree = _trace_tile(scene, geometry, tables, baked, rows, cols, labels=True,
+                                                raster=rasterizer)
         nr, nc = rows.stop - rows.start, cols.stop - cols.start
         grid = (slice(rows.start * k, rows.stop * k), slice(cols.start * k, cols.stop * k))
         samples[grid] = to_grid(radiance, nr, nc)
         labels[grid] = to_grid(np.ascontiguousarray(lab.T), nr, nc)
+        margins[grid] = to_grid(np.ascontiguousarray(marg.T), nr, nc)
+        if tree is not None:
+            tree_margins[grid] = to_grid(tree[None], nr, nc)[..., 0]
         # How far the ray tree moves each sample when every bounce is perturbed by a few ulps
         # (the largest of SENSITIVITY_SEEDS tries; docs/design.md, "Ill-conditioned samples").
         for seed in range(SENSITIVITY_SEEDS) if whitted else ():
-            moved, _ = _trace_tile(scene, geometry, tables, baked, rows, cols,
-                                   perturb=np.random.default_rng((seed, tile)))
+            moved, *_ = _trace_tile(scene, geometry, tables, baked, rows, cols,
+                                    perturb=np.random.default_rng((seed, tile)))
             change = np.abs(to_grid(moved, nr, nc) - samples[grid]).max(axis=-1)
             sensitivity[grid] = np.maximum(sensitivity[grid], change)
-    return SampleImage(samples, labels, k, sensitivity)
+    return SampleImage(samples, labels, k, sensitivity, margins, tree_margins)
 
 
 def render_terms(scene: Scene, raster: str | None = None) -> dict[str, np.ndarray]:
@@ -246,8 +259,9 @@ def render_terms(scene: Scene, raster: str | None = None) -> dict[str, np.ndarra
 
     r = scene.render
     names = term_names(scene)
-    memory.require_memory(memory.native_terms_bytes(r.width, r.height, r.spp, len(names)),
-                          f"the {len(names)} term images of {r.width}×{r.height} at {r.spp} spp")
+    memory.require_render_memory(memory.native_terms_bytes(r.width, r.height, r.spp, len(names)),
+                                 f"the {len(names)} term images of {r.width}×{r.height} at {r.spp} spp",
+                                 scene, "native")
     _prepare_heap(r.width * r.height * r.spp)
     k = r.strata
     geometry, tables, baked, rasterizer = _prepare(scene, raster)
@@ -301,8 +315,8 @@ def render(scene: Scene, *, threads: int | None = None,
         Linear RGB, float32, shape ``(height, width, 3)``, row 0 at the top.
     """
     r = scene.render
-    memory.require_memory(memory.native_render_bytes(r.width, r.height, r.spp, BAND_SAMPLES, threads),
-                          f"a native render of {r.width}×{r.height} at {r.spp} spp")
+    memory.require_render_memory(memory.native_render_bytes(r.width, r.height, r.spp, BAND_SAMPLES, threads),
+                                 f"a native render of {r.width}×{r.height} at {r.spp} spp", scene, "native")
     _prepare_heap(r.width * r.height * r.spp)
     geometry, tables, baked, rasterizer = _prepare(scene, raster)
     tiles = _tiles(r.width, r.height, r.spp)

@@ -16,7 +16,7 @@ import numpy as np
 
 from phongref import setups
 from phongref.compare import Comparison, compare_setup
-from phongref.compare.thresholds import IDIFF_FAIL
+from phongref.compare.thresholds import IDIFF_FAIL, TIE_BOUND
 from phongref.image import write_png
 from phongref.progress import progress_bar
 from phongref.report import gallery, problems
@@ -36,8 +36,10 @@ __all__ = ["build_report", "write_gallery", "write_problems"]
 DIFF_CMAP, SSIM_CMAP = "inferno", "viridis"
 
 
-#: The colour of the rings around pixels that hold an edge flip, on the difference map.
-FLIP_MARK = (0.0, 1.0, 1.0)
+#: The colours of the rings around pixels that hold an edge flip, on the difference map: a tie of
+#: rounding (excused) in cyan, an unexplained flip (a failure) in magenta; neither is in inferno.
+TIE_MARK = (0.0, 1.0, 1.0)
+UNEXPLAINED_MARK = (1.0, 0.0, 1.0)
 
 
 def _slug(index: int, name: str) -> str:
@@ -45,8 +47,20 @@ def _slug(index: int, name: str) -> str:
     return f"{index:02d}-" + (re.sub(r"[^A-Za-z0-9_.-]", "_", name)[:40] or "scene")
 
 
+def _rings(mask: np.ndarray) -> np.ndarray:
+    """The squares of radius 2 around each True pixel of ``mask``, ``(H, W)`` bool."""
+    h, w = mask.shape
+    ring = np.zeros_like(mask)
+    for i, j in np.argwhere(mask):
+        r0, r1, c0, c1 = max(i - 2, 0), min(i + 2, h - 1), max(j - 2, 0), min(j + 2, w - 1)
+        ring[r0, c0:c1 + 1] = ring[r1, c0:c1 + 1] = True
+        ring[r0:r1 + 1, c0] = ring[r0:r1 + 1, c1] = True
+    return ring
+
+
 def _diff_png(path: Path, c: Comparison, vmax: float) -> None:
-    """The absolute-difference map, each pixel holding an edge flip ringed in cyan.
+    """The absolute-difference map, each pixel holding an edge flip ringed: ties in cyan, unexplained
+    flips in magenta (drawn last: a pixel near both shows the failure).
 
     A flip is one pixel, too small to see at report size: a ring of radius
     2 around it stays visible and leaves the pixel itself readable.
@@ -54,13 +68,8 @@ def _diff_png(path: Path, c: Comparison, vmax: float) -> None:
     rgba = matplotlib.colormaps[DIFF_CMAP](np.clip(c.maps.abs_diff / (vmax if vmax > 0 else 1.0), 0, 1))
     rgb = np.ascontiguousarray(rgba[..., :3])
     if c.flips is not None and c.flips.mask.any():
-        h, w = c.flips.mask.shape
-        ring = np.zeros_like(c.flips.mask)
-        for i, j in np.argwhere(c.flips.mask):
-            r0, r1, c0, c1 = max(i - 2, 0), min(i + 2, h - 1), max(j - 2, 0), min(j + 2, w - 1)
-            ring[r0, c0:c1 + 1] = ring[r1, c0:c1 + 1] = True
-            ring[r0:r1 + 1, c0] = ring[r0:r1 + 1, c1] = True
-        rgb[ring & ~c.flips.mask] = FLIP_MARK
+        for mask, colour in ((c.flips.tie_mask, TIE_MARK), (c.flips.unexplained_mask, UNEXPLAINED_MARK)):
+            rgb[_rings(mask) & ~c.flips.mask] = colour
     write_png(path, rgb, encoding="linear")
 
 
@@ -78,10 +87,10 @@ def _setup_files(run_dir: Path, c: Comparison, scene: Scene, index: int, variant
     write_png(d / f"{slug}-native.png", c.native)
     write_png(d / f"{slug}-mitsuba.png", c.other)
     few_flips = c.flips is not None and all(
-        x.passed for x in c.checks if x.threshold.metric in ("edge_flips", "flips_off_edge"))
+        x.passed for x in c.checks if x.threshold.metric == "unexplained_flips")
     flip_free = c.maps.abs_diff[~c.flips.mask] if few_flips else c.maps.abs_diff
-    # Scaled to the largest difference away from a few edge flips, which are ringed instead;
-    # when flips are many (a failure), to everything.
+    # Scaled to the largest difference away from the edge flips, which are ringed instead, when they
+    # are all ties; when some are unexplained (a failure), to everything.
     diff_max = float(flip_free.max()) if flip_free.size else 0.0
     _diff_png(d / f"{slug}-diff.png", c, diff_max)
     ssim_min = float(min(c.maps.ssim.min(), 0.999))
@@ -146,7 +155,8 @@ def build_report(out_dir: str | Path = "reports", names: list[str] | None = None
             problems_page=f"{run_dir.name}/problems/index.html" if demos else None,
             demos=[{"key": d["key"], "title": d["title"], "passed": d["passed"]} for d in demos],
             diff_bar=colourbar_css(DIFF_CMAP), ssim_bar=colourbar_css(SSIM_CMAP),
-            idiff_fail=IDIFF_FAIL, elapsed=f"{time.perf_counter() - t0:.1f} s", povray=pov)
+            idiff_fail=IDIFF_FAIL, tie_bound=TIE_BOUND, elapsed=f"{time.perf_counter() - t0:.1f} s",
+            povray=pov)
         write_page(html)
     return Path(out_dir) / "index.html", n_fail == 0
 

@@ -66,7 +66,7 @@ def test_the_exportable_setups_are_the_documented_ones():
     section = doc[doc.index("## POV-Ray"):]
     listed = set(re.findall(r"`([a-z0-9_]+)`", section[:section.index("Refused")]))
     assert set(EXPORTABLE) <= listed, set(EXPORTABLE) - listed
-    assert len(EXPORTABLE) == 19
+    assert len(EXPORTABLE) == 20
 
 
 def _plane_scene(attenuation, lobe="phong", ks=0.0, n=10.0, shadows=False, light=(1.0, 0.6, 1.5)) -> dict:

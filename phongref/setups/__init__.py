@@ -12,18 +12,19 @@ __all__ = ["names", "path", "load", "resolve", "resolve_all", "is_setup"]
 
 _ORDER = (
     "emissive", "ambient", "diffuse", "diffuse_ambient",
-    "attenuation_none", "attenuation_inverse_square", "attenuation_foley",
-    "depth_cue", "phong", "phong_coloured", "blinn", "multiple_lights", "shadows",
+    "attenuation_none", "attenuation_inverse_square", "attenuation_foley", "attenuation_foley_near",
+    "depth_cue", "depth_cue_meshes", "phong", "phong_coloured", "blinn", "phong_backlight", "multiple_lights",
+    "shadows",
     "mesh_sphere_8x6_flat", "mesh_sphere_8x6_gouraud", "mesh_sphere_8x6",
     "mesh_sphere_16x12_flat", "mesh_sphere_16x12_gouraud", "mesh_sphere_16x12",
     "mesh_sphere_64x48_flat", "mesh_sphere_64x48_gouraud", "mesh_sphere_64x48",
     "teapot_flat", "teapot_gouraud", "teapot", "mesh_shadows",
     "problem_mach_bands", "problem_highlights", "problem_silhouette", "problem_perspective",
     "problem_orientation", "problem_t_junction", "problem_vertex_normals",
-    "texture_checkerboard", "texture_teapot", "bump_plane_sphere", "bump_sine", "bump_noise",
+    "texture_checkerboard", "texture_teapot", "texture_wrap", "bump_plane_sphere", "bump_sine", "bump_noise",
     "normal_map_plane_sphere", "bake_high", "bake_low_mapped", "bake_low",
     "whitted_1980", "whitted_scratchapixel", "whitted_tinyraytracer", "whitted_refraction", "whitted_tir",
-    "whitted_mirrors",
+    "whitted_mirrors", "whitted_min_weight",
 )
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from phongref.errors import PhongrefError, SceneError
+from phongref.outputs import file_output, folder_output, refuse_overwriting_inputs, scene_inputs
 from phongref.text import printable
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -114,13 +115,15 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.all:
         if args.scene:
             raise PhongrefError("give either a setup/scene or --all, not both")
-        out = Path(args.output)
+        out = folder_output("-o", args.output)
         if out.suffix:
             raise PhongrefError(f"{out}: with --all, -o names a directory")
         names = setups.names()
+        scenes = [_with_flags(setups.load(name), **overrides) for name in names]
+        refuse_overwriting_inputs("-o", [out / f"{n}{ext}" for n in names for ext in (".exr", ".png")],
+                                  scene_inputs(*scenes))
         with progress_bar("rendering", len(names)) as advance:
-            for name in names:
-                scene = _with_flags(setups.load(name), **overrides)
+            for name, scene in zip(names, scenes, strict=True):
                 image = _render_scene(scene, args.renderer, args.interpolation)
                 write_exr(out / f"{name}.exr", image)
                 write_png(out / f"{name}.png", image, encoding)
@@ -129,10 +132,12 @@ def cmd_render(args: argparse.Namespace) -> int:
         return EXIT_OK
     if not args.scene:
         raise PhongrefError("name a setup or a scene file, or use --all (see 'phongref list')")
+    out = file_output("-o", args.output)
     if Path(args.output).suffix.lower() not in (".png", ".exr"):  # fail before rendering
         raise PhongrefError(f"{args.output}: unsupported image type; use .png or .exr")
     name, scene = setups.resolve(args.scene)
     scene = _with_flags(scene, **overrides)
+    refuse_overwriting_inputs("-o", [args.output], scene.input_files())
     if args.renderer in ("native", "raster"):
         with progress_bar(f"rendering {name}", scene.render.height) as advance:
             done = [0]
@@ -144,7 +149,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             image = _render_scene(scene, args.renderer, args.interpolation, rows_done)
     else:
         image = _render_scene(scene, args.renderer)
-    write_image(args.output, image, encoding)
+    write_image(out, image, encoding)
     print(f"wrote {printable(args.output)}")
     return EXIT_OK
 
@@ -157,9 +162,13 @@ def _render_terms(args: argparse.Namespace, overrides: dict) -> int:
         raise PhongrefError("--terms: renders one setup or scene into -o DIR; not with --all")
     if not args.scene:
         raise PhongrefError("--terms: name a setup or a scene file (see 'phongref list')")
-    out = terms_output.check_terms_folder(args.output)  # before rendering: fail fast
+    from phongref.native.terms import term_names
+
+    terms_output.check_terms_folder(args.output, [])  # before the scene is read: fail fast
     name, scene = setups.resolve(args.scene)
     scene = _with_flags(scene, **overrides)
+    out = terms_output.check_terms_folder(args.output, term_names(scene))  # before rendering
+    refuse_overwriting_inputs("-o", out.outputs, scene.input_files())
     summary = {"scene": name, "renderer": args.renderer, "spp": scene.render.spp}
     if args.renderer == "mitsuba":
         from phongref.mitsuba.render import render_mitsuba_terms, set_variant
@@ -179,7 +188,8 @@ def _render_terms(args: argparse.Namespace, overrides: dict) -> int:
             advance("render")
     sum_error = terms_output.write_terms_folder(out, image, terms, summary, args.encoding or "srgb")
     print("\n".join(terms_output.describe(terms)))
-    print(f"wrote the render and {len(terms)} terms to {printable(str(out))}/ (.exr and .png, "
+    shown = printable(args.output.rstrip("/") or args.output)
+    print(f"wrote the render and {len(terms)} terms to {shown}/ (.exr and .png, "
           f"{terms_output.SUMMARY}); their linear values sum to the render within {sum_error:.1e} of its "
           "maximum")
     return EXIT_OK
@@ -202,6 +212,11 @@ def cmd_references(args: argparse.Namespace) -> int:
     from phongref import references
 
     names = _check_names(args.names)
+    if args.update:  # before any render: where the references go, and that no setup's file is there
+        root = references.update_root()
+        refuse_overwriting_inputs(references.ENV_DIR if os.environ.get(references.ENV_DIR) else "--update",
+                                  [], scene_inputs(*map(setups.load, names)),
+                                  folders=[root / "scenes", root / "images"])
     action = references.update if args.update else references.check
     stale = 0
     with progress_bar("references", len(names)) as advance:
@@ -234,8 +249,11 @@ def _fmt_row(c) -> str:
     m = c.metrics
     verdict = "PASS" if c.passed else "FAIL"
     flips = "-" if c.flips is None else str(c.flips.count)
+    # Flips are ties of rounding (excused, however many) or unexplained (each one fails).
+    split = "" if c.flips is None or not c.flips.count else \
+        f"  ({c.flips.ties} tie{'' if c.flips.ties == 1 else 's'}, {c.flips.unexplained} unexplained)"
     return (f"{printable(c.name):<28} {m.ssim:>8.6f} {m.psnr:>8.1f} {m.max_rel:>10.2e} "
-            f"{m.delta_e_mean:>9.2e} {m.flip_mean:>9.2e} {flips:>6}  {verdict}")
+            f"{m.delta_e_mean:>9.2e} {m.flip_mean:>9.2e} {flips:>6}  {verdict}{split}")
 
 
 def _against(item: str, against: str | None, resized: bool) -> str:
@@ -348,10 +366,23 @@ def _json_safe(value):
 def cmd_report(args: argparse.Namespace) -> int:
     from phongref.report import build_report
 
+    scenes = [scene for _, scene in setups.resolve_all(args.names)]
+    _check_page_folder("-o", args.output, "report", scene_inputs(*scenes))
     page, passed = build_report(args.output, args.names, galleries=not args.no_gallery,
                                 problems_page=not args.no_gallery)
     print(f"wrote {printable(page)}" + ("" if passed else " (some comparisons FAIL: see the report)"))
     return EXIT_OK if passed else EXIT_FAIL
+
+
+def _check_page_folder(flag: str, out_dir: str, kind: str, inputs: dict[str, str]) -> None:
+    """Before any work: the page folder ``flag`` names may take a ``kind`` page, and nothing publishing
+    there replaces or removes (the page, its marker, earlier run folders) is an input."""
+    from phongref.report.publish import check_folder, owned_paths
+
+    folder_output(flag, out_dir)
+    check_folder(out_dir, kind=kind)
+    files, runs = owned_paths(out_dir)
+    refuse_overwriting_inputs(flag, files, inputs, folders=runs)
 
 
 def cmd_gallery(args: argparse.Namespace) -> int:
@@ -393,6 +424,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     from phongref.compare.check import check_image, format_text, write_report
 
+    if args.report is not None:
+        inputs = {args.image: "the image to check", **setups.resolve(args.against)[1].input_files()}
+        _check_page_folder("--report", args.report, "check", inputs)
     result = check_image(args.image, args.against)
     page = write_report(result, args.report) if args.report else None
     if args.json:
@@ -444,12 +478,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     """``phongref export SCENE --povray -o scene.pov``: the scene for POV-Ray, exactly or refused."""
     from phongref.povray import write_pov
 
-    if Path(args.output).is_dir():
-        raise PhongrefError(f"-o {printable(args.output)}: is a directory; name the .pov file to write")
+    target = file_output("-o", args.output)
     if Path(args.output).suffix.lower() != ".pov":
         raise PhongrefError(f"-o {printable(args.output)}: a POV-Ray scene is written as .pov")
     name, scene = setups.resolve(args.scene)
-    out = write_pov(scene, args.output)
+    refuse_overwriting_inputs("-o", [args.output], scene.input_files())
+    write_pov(scene, target)
+    out = Path(args.output)
     r = scene.render
     k = r.strata
     print(f"wrote {printable(out)}")
@@ -496,10 +531,25 @@ def _bake_mesh(spec: str):
         if not isinstance(obj, MeshObject):
             raise PhongrefError(f"{spec}: object {index} of {name} is a {obj.type}, not a mesh")
         return obj
+    if setups.is_setup(spec) or Path(spec).suffix.lower() == ".toml":  # a scene, not a mesh file
+        _, scene = setups.resolve(spec)
+        what = "a setup" if setups.is_setup(spec) else "a scene file"
+        found = [i for i, o in enumerate(scene.objects) if isinstance(o, MeshObject)]
+        if not found:
+            raise PhongrefError(f"{spec}: {what} with no mesh object, not a mesh file; give an OBJ/PLY file")
+        raise PhongrefError(f"{spec}: {what}, not a mesh file; name its mesh object: {spec}#{found[0]}"
+                            + (f" (mesh objects: {', '.join(map(str, found))})" if len(found) > 1 else ""))
     try:
         return meshes.load_mesh(spec)
     except meshes.MeshError as exc:
         raise PhongrefError(str(exc)) from None
+
+
+def _bake_inputs(spec: str, which: str) -> dict[str, str]:
+    """The files ``phongref bake`` reads for HIGH or LOW: the mesh file, or the scene of ``SCENE#N``."""
+    if "#" in spec:
+        return setups.resolve(spec.rpartition("#")[0])[1].input_files()
+    return {spec: f"the {which} mesh"}
 
 
 def cmd_bake(args: argparse.Namespace) -> int:
@@ -508,14 +558,17 @@ def cmd_bake(args: argparse.Namespace) -> int:
 
     from phongref.native.bake import bake_normal_map, write_normal_map
 
+    out = file_output("-o", args.output)
     if Path(args.output).suffix.lower() not in (".png", ".exr"):
         raise PhongrefError(f"-o {printable(args.output)}: a normal map is written as .png (8-bit, raw) "
                             "or .exr (float)")
     high, low = _bake_mesh(args.high), _bake_mesh(args.low)
+    inputs = _bake_inputs(args.high, "HIGH") | _bake_inputs(args.low, "LOW")
+    refuse_overwriting_inputs("-o", [args.output], inputs)
     start = time.perf_counter()
     result = bake_normal_map(high, low, args.size, args.cage, args.max_distance,
                              names=(args.high, args.low))
-    write_normal_map(args.output, result)
+    write_normal_map(out, result)
     print(f"baked {len(high.faces)} triangles onto {len(low.faces)}: {result.summary()} "
           f"in {time.perf_counter() - start:.2f} s")
     print(f"wrote {printable(args.output)}")
@@ -526,8 +579,13 @@ def cmd_raytree(args: argparse.Namespace) -> int:
     """``phongref raytree SCENE --pixel X Y``: the ray tree of one pixel's centre sample."""
     from phongref.native.raytree import format_tree, ray_tree
 
+    out = file_output("-o", args.output) if args.output is not None else None
+    if args.output is not None and Path(args.output).suffix.lower() not in (".svg", ".png"):
+        raise PhongrefError(f"-o {printable(args.output)}: the tree is drawn as .svg or .png")
     name, scene = setups.resolve(args.scene)
     scene = _with_flags(scene, width=args.width, height=args.height)
+    if out is not None:
+        refuse_overwriting_inputs("-o", [args.output], scene.input_files())
     x, y = args.pixel
     tree = ray_tree(scene, x, y)
     total = tree.total()
@@ -537,10 +595,10 @@ def cmd_raytree(args: argparse.Namespace) -> int:
           f"{r.integrator} integrator{depth}")
     print("\n".join(printable(line) for line in format_tree(tree).split("\n")))
     print(f"sum of the contributions: {total[0]:.6g} {total[1]:.6g} {total[2]:.6g}")
-    if args.output:
+    if out is not None:
         from phongref.native.raytree import draw_tree
 
-        draw_tree(tree, args.output, f"{name}: the ray tree of pixel ({x}, {y})")
+        draw_tree(tree, out, f"{name}: the ray tree of pixel ({x}, {y})")
         print(f"wrote {printable(args.output)}")
     return EXIT_OK
 
@@ -566,6 +624,19 @@ def _distance(text: str) -> float:
         raise argparse.ArgumentTypeError(f"a distance, got {text!r}") from None
     if not math.isfinite(value) or value < 0:
         raise argparse.ArgumentTypeError(f"must be a finite distance >= 0, got {text!r}")
+    return value
+
+
+def _cage(text: str) -> float:
+    """``--cage``: a distance > 0 (a ray that starts on the low-poly surface cannot see it)."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a distance, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite distance > 0, got {text!r}")
     return value
 
 
@@ -676,7 +747,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the normal map to write: .png (8-bit raw codes) or .exr (float32)")
     p.add_argument("--size", type=_map_size, default=1024,
                    help="texels: N (square) or WxH (default 1024)")
-    p.add_argument("--cage", type=_distance, default=None,
+    p.add_argument("--cage", type=_cage, default=None,
                    help="how far out along LOW's normal each ray starts (default: 2%% of LOW's "
                         "bounding-box diagonal)")
     p.add_argument("--max-distance", type=_distance, default=None,

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from phongref import models
+from phongref.elementary import asin, atan2, hypot, sincos
 from phongref.linalg import inverse, norm, transform_vectors
 from phongref.models import dot
 from phongref.native.hits import Hits
@@ -98,8 +99,8 @@ def unit_angle_z(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, np.float64)
     up = np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + (q[:, 2] - 1) ** 2)
     down = np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + (q[:, 2] + 1) ** 2)
-    return np.where(q[:, 2] >= 0, 2 * np.arcsin(np.minimum(up / 2, 1)),
-                    np.pi - 2 * np.arcsin(np.minimum(down / 2, 1)))
+    half = asin(np.minimum(np.where(q[:, 2] >= 0, up, down) / 2, 1))
+    return np.where(q[:, 2] >= 0, 2 * half, np.pi - 2 * half)
 
 
 def intersect_rectangle(o: np.ndarray, d: np.ndarray, to_local: np.ndarray
@@ -178,6 +179,20 @@ class _MeshPrep:
         """Each triangle's ``(dp_du, dp_dv)`` from its uvs (:func:`uv_tangents`)."""
         return uv_tangents(self.vertices, self.faces, self.uvs)
 
+    @functools.cached_property
+    def normal_rate(self) -> np.ndarray:
+        """Each triangle's bound on how fast its interpolated normal turns along it, float64 ``(F,)``:
+        the largest difference of its vertex normals over its smallest altitude (label margins)."""
+        v = self.vertices.astype(np.float64)[self.faces]
+        n = self.normals.astype(np.float64)[self.faces]
+        e = [v[:, 1] - v[:, 0], v[:, 2] - v[:, 1], v[:, 0] - v[:, 2]]
+        area2 = np.sqrt((np.cross(e[0], -e[2]) ** 2).sum(axis=1))
+        longest = np.sqrt(np.max([(x ** 2).sum(axis=1) for x in e], axis=0))
+        spread = np.max([np.sqrt(((n[:, a] - n[:, b]) ** 2).sum(axis=1))
+                         for a, b in ((0, 1), (1, 2), (2, 0))], axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(spread > 0, spread / (area2 / longest), 0.0)
+
     def shading_normals(self, prim: np.ndarray, bary: np.ndarray) -> np.ndarray:
         """Phong's interpolated normal ``normalize(Σ b_i·n_i)`` (as Mitsuba forms it), ``(n, 3)``."""
         return models.phong_normal(self.normals[self.faces[prim]], bary)
@@ -246,10 +261,11 @@ class Geometry:
             o = self.objects[int(i)]
             if isinstance(o, Sphere):
                 q = (p[rows] - np.asarray(o.center, np.float64)) / o.radius
-                rxy = np.hypot(q[:, 0], q[:, 1])
-                phi = np.arctan2(q[:, 1], q[:, 0])
+                rxy = hypot(q[:, 0], q[:, 1])
+                phi = atan2(q[:, 1], q[:, 0])
+                sin_phi, cos_phi = sincos(phi)
                 Pu[rows] = 2 * np.pi * o.radius * np.stack([-q[:, 1], q[:, 0], np.zeros(len(rows))], axis=1)
-                Pv[rows] = np.pi * o.radius * np.stack([q[:, 2] * np.cos(phi), q[:, 2] * np.sin(phi), -rxy],
+                Pv[rows] = np.pi * o.radius * np.stack([q[:, 2] * cos_phi, q[:, 2] * sin_phi, -rxy],
                                                        axis=1)
             elif isinstance(o, Rectangle):
                 m = o.matrix()[:3, :3]
@@ -423,7 +439,7 @@ class Geometry:
             center, radius = self._prep[i]
             q = (p - center) / radius
             # Mitsuba's sphere: u = φ/2π, v = θ/π with θ measured from +z.
-            phi = np.arctan2(q[:, 1], q[:, 0])
+            phi = atan2(q[:, 1], q[:, 0]).astype(q.dtype)  # (float64, rounded once)
             u = np.where(phi < 0, phi + 2 * np.pi, phi) / (2 * np.pi)
             v = unit_angle_z(q) / np.pi
         else:

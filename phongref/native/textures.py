@@ -93,10 +93,12 @@ def height_gradient(tex: Bitmap, uv: np.ndarray) -> np.ndarray:
     if tex.filter == "nearest":
         return np.zeros((uv.shape[0], 2))
     h, w = tex.data.shape[:2]
-    lum = matmul(tex.data.astype(np.float64), LUMINANCE)
     x0, y0, fx, fy = _cell(tex, *_scaled_uv(tex, uv))
     xa, xb, ya, yb = _corners(tex, x0, y0)
-    a, b, c, d = lum[ya, xa], lum[ya, xb], lum[yb, xa], lum[yb, xb]
+    # The luminance of the corners only (per texel, as of the whole map, which in float64 would cost
+    # 2 GiB per tile of an 8192² map).
+    a, b, c, d = (matmul(tex.data[y, x].astype(np.float64), LUMINANCE)
+                  for y, x in ((ya, xa), (ya, xb), (yb, xa), (yb, xb)))
     du = ((1 - fy) * (b - a) + fy * (d - c)) * (w * tex.scale[0])
     dv = ((1 - fx) * (c - a) + fx * (d - b)) * (h * tex.scale[1])
     return np.stack([du, dv], axis=1)

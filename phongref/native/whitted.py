@@ -27,7 +27,9 @@ depth's buffer; contributions are summed into their camera sample.
   place in the tree (root 1, reflected child 2c, refracted 2c + 1), the
   object and triangle it hit and the lights it sees; a sample's label is
   their sum mod 2²⁴ (independent of the order nodes are met; exact in
-  float32). The Mitsuba integrator forms the same sum.
+  float32). The Mitsuba integrator forms the same sum. Which node differs
+  is then unknown: each sample keeps the smallest label margin of all its
+  nodes (:mod:`phongref.native.margins`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from phongref import models
+from phongref.memory import NATIVE_BYTES_PER_WHITTED_RAY
 from phongref.native.hits import Hits
 from phongref.native.lights import shadow_origins
 from phongref.native.materials import ShadingTables
@@ -46,7 +49,7 @@ from phongref.native.terms import term_index
 from phongref.scene import Scene
 
 __all__ = ["WhittedStats", "trace_whitted", "node_hash", "LABEL_MODULUS", "reflection_weights", "optics",
-           "render_by_depth"]
+           "render_by_depth", "ray_budget", "check_ray_tree", "RAYS_PER_SAMPLE", "MIN_RAY_BUDGET"]
 
 f32 = np.float32
 #: Labels are sums mod 2²⁴: exact in float32 (Mitsuba's AOVs).
@@ -57,6 +60,15 @@ LABEL_MODULUS = 1 << 24
 PERTURB = 2.0 ** -21
 #: The most rays one depth of one tile may hold (about 1.5 GiB of ray state).
 MAX_LIVE_RAYS = 16_000_000
+#: The ray tree's budget: at most this many rays (its nodes: traced, or returning the background
+#: beyond max_depth) per camera sample of a batch (a tile, Mitsuba's wavefront, one pixel's tree), on
+#: average. The heaviest built-in setup needs 10.5 at max_depth 64, a glass teapot 8.6; a tree that
+#: outgrows it (a glass ball in a mirror box with min_weight 0 splits at every glass hit) is refused
+#: as soon as it does: a full native tile in about 10 s, not after minutes and gigabytes.
+RAYS_PER_SAMPLE = 64
+#: ...and at least this many per batch, whatever its size (a small image, one pixel's tree): about
+#: 2 s of native tracing.
+MIN_RAY_BUDGET = 1 << 20
 
 
 @dataclass
@@ -72,6 +84,63 @@ class WhittedStats:
     #: "reflected" or "refracted".
     keep_rays: bool = False
     ray_log: list = field(default_factory=list)
+    #: Every ray of the samples' trees: traced, or returning the background beyond max_depth.
+    tree_rays: int = 0
+
+
+def ray_budget(samples: int) -> int:
+    """The most rays the trees of ``samples`` camera samples may hold together (:data:`RAYS_PER_SAMPLE`)."""
+    return max(MIN_RAY_BUDGET, RAYS_PER_SAMPLE * samples)
+
+
+def _count(n: float) -> str:
+    """``1234567`` as ``"1 234 567"``."""
+    return f"{int(n):,}".replace(",", " ")
+
+
+def check_ray_tree(source: str, max_depth: int, min_weight: float, samples: int, depth: int, rays: int,
+                   live: int, previous: int, bytes_per_ray: int,
+                   max_live: int | None = MAX_LIVE_RAYS) -> None:
+    """Refuse a ray tree before its next depth is made, if it outgrows its budget or the memory.
+
+    ``rays`` camera samples' trees hold ``rays`` rays so far (depths 0 to
+    ``depth − 1``) and are about to make ``live`` more at ``depth``, from
+    ``previous`` at ``depth − 1``; each live ray needs about ``bytes_per_ray``
+    while its depth is traced; ``max_live`` caps one depth (None: only the
+    memory does, Mitsuba's wavefront). Raises :class:`~phongref.errors.RenderError`
+    naming ``render.max_depth`` and ``render.min_weight``, the numbers, and
+    the tree's size at ``max_depth`` if it kept its growth per depth.
+    """
+    from phongref.errors import PhongrefError, RenderError
+    from phongref.memory import require_memory
+
+    keys = f"{source}: " if source else ""
+    keys += f"render.max_depth = {max_depth}, render.min_weight = {min_weight:g}: "
+    advice = "lower render.max_depth or raise render.min_weight"
+    if not live:
+        return
+    total, budget = rays + live, ray_budget(samples)
+    too_many = max_live is not None and live > max_live
+    if total > budget or too_many:
+        growth = live / max(previous, 1)
+        fate = ""
+        if growth > 1 and depth < max_depth:
+            rest = growth * (growth ** (max_depth - depth) - 1) / (growth - 1)  # g + g² + … to max_depth
+            fate = (f"; growing {growth:.3g}× per depth, it would reach about {total + live * rest:.2g} by "
+                    f"depth {max_depth}")
+        trees = ("the ray tree of 1 camera sample grows" if samples == 1 else
+                 f"the ray trees of {_count(samples)} camera samples grow")
+        what = (f"{_count(live)} rays at depth {depth}, more than the {_count(max_live)} traced at once"
+                if too_many else
+                f"{_count(total)} rays by depth {depth}"
+                + (f" ({_count(total / samples)} each)" if samples > 1 else "")
+                + f", more than the {_count(budget)} allowed ({RAYS_PER_SAMPLE} per sample, at least "
+                f"{_count(MIN_RAY_BUDGET)})")
+        raise RenderError(f"{keys}{trees} to {what}{fate}: {advice}")
+    try:
+        require_memory(live * bytes_per_ray, f"{keys}depth {depth} of the ray trees ({_count(live)} rays)")
+    except PhongrefError as refused:
+        raise RenderError(f"{refused}: {advice}") from None
 
 
 def node_hash(path: np.ndarray, obj: np.ndarray, prim: np.ndarray, lights: np.ndarray) -> np.ndarray:
@@ -149,9 +218,12 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     """Whitted radiance of the camera rays ``origin + t·d``, ``(N, 3)`` float32, and their labels.
 
     ``origin`` ``(3,)`` or ``(N, 3)``, ``d`` unit ``(N, 3)``. With ``labels``,
-    also ``(tree, first_obj, first_seen)``: the ray-tree sum ``(N,)`` int32
-    (module doc), the object the camera ray hit (-1: none) and the lights its
-    hit sees ``(N, L)`` bool; else None.
+    also ``(tree, first_obj, first_seen, first_margins, tree_margin)``: the
+    ray-tree sum ``(N,)`` int32 (module doc), the object the camera ray hit
+    (-1: none), the lights its hit sees ``(N, L)`` bool, the camera node's
+    label margins ``(N, 2 + L)`` float32 and the smallest margin of any node
+    of the sample's tree ``(N,)`` (:mod:`phongref.native.margins`; each
+    spawned ray inherits its parent hit's uncertainty); else None.
 
     ``stats`` collects the live rays, hits, ray–object tests and tracing time
     per depth; ``by_depth``, a zeroed ``(max_depth + 2, N, 3)`` float64 array,
@@ -185,7 +257,15 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
     lights = len(scene.lights)
     first_obj = np.full(count, -1, np.int32)
     first_seen = np.zeros((count, lights), bool)
+    if labels:  # label margins (phongref.native.margins): the camera node's, the tree's smallest, the spreads
+        from phongref.native.margins import camera_spread, child_spread, sample_margins
+
+        first_margins = np.full((count, 2 + lights), np.inf, f32)
+        tree_margin = np.full(count, np.inf, f32)
+        spread_o, spread_d = (np.full(count, x) for x in camera_spread(scene))
+        spread_keys, spread_next = np.zeros(0, np.uint64), np.zeros((0, 2, 2))
     index = term_index(scene) if terms is not None else {}
+    rays = count  # the trees' rays so far, for check_ray_tree
     if perturb is not None:
         d = _perturbed(d, perturb)
     for depth in range(scene.render.max_depth + 1):
@@ -243,9 +323,25 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
             if lights:
                 bits[idx] = (seen.astype(np.uint32) << np.arange(lights, dtype=np.uint32)).sum(axis=1)
             np.add.at(tree, sample, node_hash(path, obj, prim, bits))
+            if depth:  # each ray's spread, its parent's for its branch (keyed by sample and tree path)
+                at = np.searchsorted(spread_keys, (sample.astype(np.uint64) << np.uint64(32)) | (path >> 1))
+                spread_o, spread_d = spread_next[at, path & 1, 0], spread_next[at, path & 1, 1]
+            node, ds, dn = sample_margins(scene, geometry, o, d, idx, hits, spread_o, spread_d)
+            np.minimum.at(tree_margin, sample, node.min(axis=1))
+            if idx.size:  # the spreads of the children this depth's hits may spawn (reflected, refracted)
+                cos_i = np.abs(np.sum(hits.n * d[idx], axis=1, dtype=np.float64))
+                eta = np.where(hits.front, 1.0 / ior[hits.material], ior[hits.material])
+                cos_t = np.sqrt(np.maximum(1 - eta * eta * (1 - cos_i * cos_i), 0.0))
+                keys = (sample[idx].astype(np.uint64) << np.uint64(32)) | path[idx]
+                order = np.argsort(keys)
+                spread_keys = keys[order]
+                reflected = np.stack(child_spread(ds, dn, spread_d[idx]), axis=1)
+                refracted = np.stack(child_spread(ds, dn, spread_d[idx], True, eta, cos_t), axis=1)
+                spread_next = np.stack([reflected, refracted], axis=1)[order]
             if depth == 0:
                 first_obj[:] = obj
                 first_seen[idx] = seen
+                first_margins[:] = node
         if not idx.size:
             break
         # The children of the hits that reflect or transmit.
@@ -255,6 +351,11 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
         # Adaptive tree depth (Hall and Greenberg 1983): a ray carrying less than min_weight is dropped.
         live_r = (wr.max(axis=1) > 0) & (wr.max(axis=1) >= f32(scene.render.min_weight))
         live_t = (wt.max(axis=1) > 0) & (wt.max(axis=1) >= f32(scene.render.min_weight))
+        # Refused before the next depth is allocated if the tree outgrows its budget or the memory.
+        made = int(np.count_nonzero(live_r)) + int(np.count_nonzero(live_t))
+        check_ray_tree(scene.source, scene.render.max_depth, scene.render.min_weight, count, depth + 1, rays,
+                       made, int(sample.size), NATIVE_BYTES_PER_WHITTED_RAY)
+        rays += made
         children_o, children_d, children_w, children_s, children_p = [], [], [], [], []
         for live, direction, weight, branch in ((live_r, R, wr, 0), (live_t, T, wt, 1)):
             rows = np.flatnonzero(live)
@@ -267,13 +368,6 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
             children_p.append(path[idx[rows]] * np.uint32(2) + np.uint32(branch))
         if not children_d:
             break
-        live = sum(len(c) for c in children_d)
-        if live > MAX_LIVE_RAYS:
-            from phongref.errors import RenderError
-
-            raise RenderError(f"the ray tree grows to {live} rays at depth {depth + 1} ({live / count:.0f} "
-                              f"per camera sample, more than the {MAX_LIVE_RAYS} phongref traces at once): "
-                              "lower render.max_depth, raise render.min_weight, or render fewer samples")
         o, d = np.concatenate(children_o), np.concatenate(children_d)
         if perturb is not None:
             d = _perturbed(d, perturb)
@@ -286,10 +380,13 @@ def trace_whitted(scene: Scene, geometry: Geometry, tables: ShadingTables, origi
                 branch = (path >> np.uint32(depth)) & np.uint32(1)
                 _add_by_branch(terms, index, branch, sample, w * background)
             break
+    if stats is not None:
+        stats.tree_rays = rays
     out = L.astype(f32)
     if not labels:
         return out, None
-    return out, ((tree % np.uint32(LABEL_MODULUS)).astype(np.int32), first_obj, first_seen)
+    return out, ((tree % np.uint32(LABEL_MODULUS)).astype(np.int32), first_obj, first_seen, first_margins,
+                 tree_margin)
 
 
 def render_by_depth(scene: Scene) -> tuple[np.ndarray, WhittedStats]:
